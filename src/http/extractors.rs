@@ -1,0 +1,179 @@
+//! Reading `POST /v1/analyze` requests: content negotiation, the multipart or raw image body
+//! (bounded in bytes and in parts), the query string — every failure a problem, never a 500.
+
+use axum::body::Bytes;
+use axum::extract::{FromRequest, Multipart, Query, Request};
+use axum::http::{HeaderMap, header};
+use serde_json::Value;
+
+use super::dto::{AnalyzeRequest, RawParams, Representation};
+use super::error::ApiError;
+use crate::pipeline::Options;
+
+/// Most parts a multipart upload may have: `image`, `params` and some slack for the fields clients
+/// add of their own (skipped); more is a 400.
+pub const MAX_PARTS: usize = 8;
+
+/// Reads and validates one analysis request; `max_body_bytes` is the body limit (also enforced
+/// while streaming by axum's `DefaultBodyLimit`).
+pub async fn read_analyze_request(req: Request, max_body_bytes: usize) -> Result<AnalyzeRequest, ApiError> {
+    let representation = negotiate(req.headers())?;
+    if content_length(req.headers()).is_some_and(|n| n > max_body_bytes as u64) {
+        return Err(ApiError::BodyTooLarge { limit: max_body_bytes });
+    }
+    let query = match req.uri().query() {
+        None => Vec::new(),
+        Some(_) => {
+            let Query(pairs) = Query::<Vec<(String, String)>>::try_from_uri(req.uri())
+                .map_err(|e| ApiError::InvalidRequest(format!("the query string is malformed: {}", e.body_text())))?;
+            pairs
+        }
+    };
+    let media_type = media_type(req.headers());
+    let (image, json) = match media_type.as_deref() {
+        Some("multipart/form-data") => read_multipart(req, max_body_bytes).await?,
+        Some(m) if m.starts_with("image/") => (read_raw(req, max_body_bytes).await?, None),
+        Some(other) => {
+            return Err(ApiError::UnsupportedMediaType(format!(
+                "`Content-Type: {other}` is not accepted; send multipart/form-data with an `image` part, or the image itself with an image/* type"
+            )));
+        }
+        None => {
+            return Err(ApiError::UnsupportedMediaType(
+                "no Content-Type; send multipart/form-data with an `image` part, or the image itself with an image/* type"
+                    .into(),
+            ));
+        }
+    };
+    let options = Options::try_from(&RawParams { query, json })?;
+    Ok(AnalyzeRequest { image, options, representation })
+}
+
+/// The media type of `Content-Type`, lower case, without parameters.
+fn media_type(headers: &HeaderMap) -> Option<String> {
+    let value = headers.get(header::CONTENT_TYPE)?.to_str().ok()?;
+    let essence = value.split(';').next().unwrap_or_default().trim().to_ascii_lowercase();
+    (!essence.is_empty()).then_some(essence)
+}
+
+fn content_length(headers: &HeaderMap) -> Option<u64> {
+    headers.get(header::CONTENT_LENGTH)?.to_str().ok()?.trim().parse().ok()
+}
+
+/// Picks the answer's form from `Accept`: the JSON unless `image/png` is preferred (by quality,
+/// then order); `*/*` or no header means JSON.
+pub fn negotiate(headers: &HeaderMap) -> Result<Representation, ApiError> {
+    let accept: Vec<&str> = headers.get_all(header::ACCEPT).iter().filter_map(|v| v.to_str().ok()).collect();
+    if accept.is_empty() {
+        return Ok(Representation::Json);
+    }
+    let (mut json, mut png) = (None::<(u8, f32)>, None::<(u8, f32)>);
+    for range in accept.iter().flat_map(|v| v.split(',')) {
+        let mut parts = range.split(';');
+        let media = parts.next().unwrap_or_default().trim().to_ascii_lowercase();
+        let q = parts
+            .filter_map(|p| p.trim().strip_prefix("q=").and_then(|q| q.trim().parse::<f32>().ok()))
+            .next()
+            .unwrap_or(1.0);
+        // Specificity: an exact type beats `type/*`, which beats `*/*`.
+        let (for_json, for_png) = match media.as_str() {
+            "application/json" | "application/problem+json" => (Some(2), None),
+            "image/png" => (None, Some(2)),
+            "application/*" => (Some(1), None),
+            "image/*" => (None, Some(1)),
+            "*/*" => (Some(0), Some(0)),
+            _ => (None, None),
+        };
+        for (slot, specificity) in [(&mut json, for_json), (&mut png, for_png)] {
+            if let Some(s) = specificity
+                && slot.is_none_or(|(old, _)| s > old)
+            {
+                *slot = Some((s, q));
+            }
+        }
+    }
+    let q_json = json.map_or(0.0, |(_, q)| q);
+    let q_png = png.map_or(0.0, |(_, q)| q);
+    if q_json <= 0.0 && q_png <= 0.0 {
+        return Err(ApiError::NotAcceptable(
+            "this endpoint answers application/json (the analysis) or image/png (the overlay)".into(),
+        ));
+    }
+    Ok(if q_png > q_json { Representation::Png } else { Representation::Json })
+}
+
+async fn read_raw(req: Request, max_body_bytes: usize) -> Result<Bytes, ApiError> {
+    Bytes::from_request(req, &()).await.map_err(|e| match e.status().as_u16() {
+        413 => ApiError::BodyTooLarge { limit: max_body_bytes },
+        _ => ApiError::InvalidRequest(format!("the body could not be read: {}", e.body_text())),
+    })
+}
+
+async fn read_multipart(req: Request, max_body_bytes: usize) -> Result<(Bytes, Option<Value>), ApiError> {
+    let multipart_error = |e: axum::extract::multipart::MultipartError| match e.status().as_u16() {
+        413 => ApiError::BodyTooLarge { limit: max_body_bytes },
+        _ => ApiError::InvalidRequest(format!("the multipart body is malformed: {}", e.body_text())),
+    };
+    let mut multipart = Multipart::from_request(req, &())
+        .await
+        .map_err(|e| ApiError::InvalidRequest(format!("the multipart body is malformed: {}", e.body_text())))?;
+    let (mut image, mut params) = (None, None);
+    let mut parts = 0;
+    while let Some(field) = multipart.next_field().await.map_err(multipart_error)? {
+        parts += 1;
+        if parts > MAX_PARTS {
+            return Err(ApiError::InvalidRequest(format!("more than {MAX_PARTS} multipart parts")));
+        }
+        let name = field.name().unwrap_or_default().to_string();
+        match name.as_str() {
+            "image" if image.is_some() => return Err(ApiError::InvalidRequest("more than one `image` part".into())),
+            "params" if params.is_some() => return Err(ApiError::InvalidRequest("more than one `params` part".into())),
+            "image" => image = Some(field.bytes().await.map_err(multipart_error)?),
+            "params" => {
+                let bytes = field.bytes().await.map_err(multipart_error)?;
+                let value: Value = serde_json::from_slice(&bytes).map_err(|e| {
+                    ApiError::InvalidParameter(format!(
+                        "the `params` part is not JSON ({e}): allowed a JSON object of parameters"
+                    ))
+                })?;
+                params = Some(value);
+            }
+            // Other parts (a form's submit button, a client's metadata) are skipped unread.
+            _ => {}
+        }
+    }
+    let image = image.ok_or_else(|| {
+        ApiError::UnsupportedMediaType(
+            "the multipart body has no `image` part; send the photo in a part named `image`".into(),
+        )
+    })?;
+    Ok((image, params))
+}
+
+#[cfg(test)]
+mod tests {
+    use axum::http::HeaderValue;
+
+    use super::*;
+
+    fn accept(v: &str) -> Result<Representation, ApiError> {
+        let mut h = HeaderMap::new();
+        h.insert(header::ACCEPT, HeaderValue::from_str(v).unwrap());
+        negotiate(&h)
+    }
+
+    #[test]
+    fn negotiation() {
+        assert_eq!(negotiate(&HeaderMap::new()).unwrap(), Representation::Json);
+        assert_eq!(accept("application/json").unwrap(), Representation::Json);
+        assert_eq!(accept("image/png").unwrap(), Representation::Png);
+        assert_eq!(accept("image/*").unwrap(), Representation::Png);
+        assert_eq!(accept("*/*").unwrap(), Representation::Json);
+        assert_eq!(accept("text/html,application/xhtml+xml,*/*;q=0.8").unwrap(), Representation::Json);
+        assert_eq!(accept("application/json;q=0.5, image/png").unwrap(), Representation::Png);
+        assert_eq!(accept("image/png;q=0.5, application/json").unwrap(), Representation::Json);
+        assert_eq!(accept("image/png, */*;q=0.1").unwrap(), Representation::Png);
+        assert!(matches!(accept("text/html"), Err(ApiError::NotAcceptable(_))));
+        assert!(matches!(accept("application/json;q=0"), Err(ApiError::NotAcceptable(_))));
+    }
+}

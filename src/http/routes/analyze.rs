@@ -1,0 +1,150 @@
+//! `POST /v1/analyze`: photo in, branches, count and overlay out (DESIGN.md §2).
+
+use std::time::{Duration, Instant};
+
+use axum::extract::{Request, State};
+use axum::http::{HeaderValue, header};
+use axum::response::{IntoResponse, Response};
+
+use crate::http::dto::{AnalyzeRequest, Representation};
+use crate::http::error::{ApiError, Problem};
+use crate::http::extractors::read_analyze_request;
+use crate::http::state::{AppState, JobError};
+use crate::pipeline::decode::{DecodeLimits, decode_image};
+use crate::pipeline::{Control, OverlayMode, PipelineError, StageCapture, analyze_with};
+use crate::report::{AnalysisReport, build_report, encode_png};
+use crate::telemetry::Rejection;
+
+/// The response header carrying the count with `Accept: image/png`.
+pub const BRANCH_COUNT_HEADER: &str = "x-branch-count";
+
+/// The count of a successful analysis, kept in the response's extensions for the request log.
+#[derive(Debug, Clone, Copy)]
+pub struct BranchCount(pub usize);
+
+/// What a job hands back: the encoded body and the count.
+struct Answer {
+    body: Vec<u8>,
+    count: usize,
+}
+
+/// Analyse a plant photo.
+///
+/// Send the photo either as `multipart/form-data` (part `image`, optional part `params` with a
+/// JSON object of parameters) or as the raw body with an `image/*` content type and the parameters
+/// in the query string. JPEG EXIF orientation is applied first. With `Accept: application/json`
+/// (the default) the answer is the analysis JSON, the overlay inline as base64 unless
+/// `overlay=none`; with `Accept: image/png` it is the overlay PNG, the count in `X-Branch-Count`.
+#[utoipa::path(
+    post,
+    path = "/v1/analyze",
+    tag = "analysis",
+    params(crate::http::dto::AnalyzeQuery),
+    request_body(
+        description = "The photo: a multipart form, or the image itself",
+        content(
+            (crate::http::dto::AnalyzeForm = "multipart/form-data"),
+            ("image/jpeg"),
+            ("image/png"),
+            ("image/webp"),
+            ("image/tiff"),
+            ("image/bmp"),
+        ),
+    ),
+    responses(
+        (status = 200, description = "The analysis (JSON) or the overlay (PNG)",
+            headers(("X-Branch-Count" = usize, description = "The count, with `Accept: image/png`")),
+            content(
+                (AnalysisReport = "application/json"),
+                ("image/png"),
+            )),
+        (status = 400, description = "A parameter is unknown, malformed or out of range, or the multipart body is malformed",
+            body = Problem, content_type = "application/problem+json",
+            example = json!({"type": "https://plantbranch.dev/problems/invalid-parameter", "title": "Invalid parameter",
+                             "status": 400, "detail": "invalid parameter `beta` = -1: allowed a finite number > 0"})),
+        (status = 406, description = "`Accept` allows neither JSON nor PNG", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "The body exceeds the byte limit", body = Problem, content_type = "application/problem+json",
+            example = json!({"type": "https://plantbranch.dev/problems/body-too-large", "title": "Request body too large",
+                             "status": 413, "detail": "the request body exceeds the limit of 20971520 bytes"})),
+        (status = 415, description = "Not an image content type, no `image` part, undecodable bytes or an unsupported format (HEIC)",
+            body = Problem, content_type = "application/problem+json",
+            example = json!({"type": "https://plantbranch.dev/problems/unsupported-media-type", "title": "Unsupported media type",
+                             "status": 415, "detail": "unsupported image format: not a recognised image; send JPEG, PNG, WebP, TIFF or BMP"})),
+        (status = 422, description = "More pixels than allowed (checked from the header) or too small to analyse",
+            body = Problem, content_type = "application/problem+json",
+            example = json!({"type": "https://plantbranch.dev/problems/image-too-large", "title": "Image too large", "status": 422,
+                             "detail": "the image is too large: 100000×100000 pixels exceeds the limit of 40000000 pixels"})),
+        (status = 503, description = "Every analysis slot is taken; retry later",
+            headers(("Retry-After" = u64, description = "Seconds to wait")),
+            body = Problem, content_type = "application/problem+json"),
+        (status = 504, description = "The analysis outlived the timeout", body = Problem, content_type = "application/problem+json"),
+        (status = 500, description = "A bug (logged)", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn analyze(State(state): State<AppState>, req: Request) -> Result<Response, ApiError> {
+    let started = Instant::now();
+    let limits = state.config().limits.clone();
+    let AnalyzeRequest { image, mut options, representation } =
+        match read_analyze_request(req, limits.max_body_bytes).await {
+            Err(e @ ApiError::BodyTooLarge { .. }) => {
+                state.metrics().record_rejection(Rejection::BodyTooLarge);
+                return Err(e);
+            }
+            other => other?,
+        };
+    if representation == Representation::Png {
+        options.overlay_mode = OverlayMode::Inline;
+    }
+    let Some(permit) = state.admission().try_admit() else {
+        state.metrics().record_rejection(Rejection::Overloaded);
+        return Err(ApiError::Overloaded { retry_after_s: state.admission().retry_after_s() });
+    };
+    let job_state = state.clone();
+    let job = move |cancel: &std::sync::atomic::AtomicBool| -> Result<Answer, PipelineError> {
+        let t = Instant::now();
+        let decoded = decode_image(&image, &DecodeLimits { max_pixels: limits.max_pixels })?;
+        drop(image);
+        let decode = t.elapsed();
+        let control = Control { cancel: Some(cancel), capture: StageCapture::Discard };
+        let analysis = analyze_with(&decoded.rgb, &options, &control)?;
+        let t = Instant::now();
+        let png = analysis.overlay.as_ref().map(encode_png);
+        let encode = t.elapsed();
+        job_state.metrics().record_stages(decode, &analysis.timings, encode);
+        let count = analysis.branches.len();
+        let body = match representation {
+            Representation::Png => png.expect("the overlay is drawn for image/png"),
+            Representation::Json => {
+                let report =
+                    build_report(&analysis, &options, decode, decoded.orientation, png.as_deref(), started.elapsed());
+                serde_json::to_vec(&report).expect("the report always serialises")
+            }
+        };
+        Ok(Answer { body, count })
+    };
+    let answer = match state.run_job(permit, limits.timeout, job).await {
+        Ok(Ok(answer)) => answer,
+        Ok(Err(PipelineError::Cancelled)) | Err(JobError::TimedOut) => {
+            state.metrics().record_rejection(Rejection::Timeout);
+            return Err(ApiError::Timeout(timeout_detail(limits.timeout)));
+        }
+        Ok(Err(e)) => return Err(e.into()),
+        Err(JobError::Panicked(message)) => {
+            return Err(ApiError::Internal(format!("the analysis panicked: {message}")));
+        }
+    };
+    let content_type = match representation {
+        Representation::Json => "application/json",
+        Representation::Png => "image/png",
+    };
+    let mut response = ([(header::CONTENT_TYPE, content_type)], answer.body).into_response();
+    if representation == Representation::Png {
+        response.headers_mut().insert(BRANCH_COUNT_HEADER, HeaderValue::from(answer.count));
+    }
+    response.extensions_mut().insert(BranchCount(answer.count));
+    Ok(response)
+}
+
+fn timeout_detail(timeout: Duration) -> String {
+    format!("the analysis did not finish within {} ms", timeout.as_millis())
+}

@@ -1,0 +1,197 @@
+//! Shared state of the service: limits, the CPU pool and its bounded admission, metrics, and the
+//! draining flag readiness reports.
+//!
+//! CPU work never runs on a tokio worker (DESIGN.md §6): a request first takes an admission
+//! [`Permit`] (at most `workers + queue` exist; none free → 503), then its job runs on a dedicated
+//! rayon pool of `workers` threads and answers through a oneshot channel. The job keeps its permit
+//! until it really finishes, even when the client has gone or the request timed out.
+
+use std::any::Any;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::Duration;
+
+use tokio::sync::{OwnedSemaphorePermit, Semaphore, oneshot};
+
+use crate::config::Config;
+use crate::telemetry::Metrics;
+
+/// Everything handlers share; cheap to clone.
+#[derive(Debug, Clone)]
+pub struct AppState {
+    inner: Arc<Inner>,
+}
+
+#[derive(Debug)]
+struct Inner {
+    config: Config,
+    admission: Admission,
+    pool: rayon::ThreadPool,
+    metrics: Arc<Metrics>,
+    draining: AtomicBool,
+}
+
+impl AppState {
+    /// Builds the state and starts the CPU pool of `config.pool.workers` threads.
+    pub fn new(config: Config) -> std::io::Result<AppState> {
+        let workers = config.pool.workers.max(1);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(workers)
+            .thread_name(|i| format!("plantbranch-cpu-{i}"))
+            .build()
+            .map_err(std::io::Error::other)?;
+        let metrics = Arc::new(Metrics::new());
+        let admission = Admission::new(workers + config.pool.queue, workers);
+        Ok(AppState { inner: Arc::new(Inner { config, admission, pool, metrics, draining: AtomicBool::new(false) }) })
+    }
+
+    /// The configuration the service runs with.
+    pub fn config(&self) -> &Config {
+        &self.inner.config
+    }
+
+    /// The bounded admission in front of the CPU pool.
+    pub fn admission(&self) -> &Admission {
+        &self.inner.admission
+    }
+
+    /// The metrics registry.
+    pub fn metrics(&self) -> &Metrics {
+        &self.inner.metrics
+    }
+
+    /// Marks the service as shutting down: readiness answers 503 from now on.
+    pub fn start_draining(&self) {
+        self.inner.draining.store(true, Ordering::SeqCst);
+    }
+
+    /// Whether the service is shutting down.
+    pub fn is_draining(&self) -> bool {
+        self.inner.draining.load(Ordering::SeqCst)
+    }
+
+    /// Runs `job` on the CPU pool under `permit` and waits at most `timeout` for its result.
+    ///
+    /// The job gets a cancel flag, set when the wait times out or the caller's future is dropped
+    /// (the client went away); the pipeline checks it between stages. A panic in the job is caught
+    /// and reported as [`JobError::Panicked`]; the permit is released only once the job has ended.
+    pub async fn run_job<T, F>(&self, permit: Permit, timeout: Duration, job: F) -> Result<T, JobError>
+    where
+        T: Send + 'static,
+        F: FnOnce(&AtomicBool) -> T + Send + 'static,
+    {
+        let cancel = Arc::new(AtomicBool::new(false));
+        let guard = CancelOnDrop(cancel.clone());
+        let (tx, rx) = oneshot::channel();
+        let admission_queue = self.inner.admission.queued.clone();
+        let metrics = self.inner.metrics.clone();
+        admission_queue.fetch_add(1, Ordering::SeqCst);
+        metrics.queue_entered();
+        self.inner.pool.spawn(move || {
+            admission_queue.fetch_sub(1, Ordering::SeqCst);
+            metrics.queue_left();
+            let result = catch_unwind(AssertUnwindSafe(|| job(&cancel)));
+            // Free the permit before answering, so a client that got its answer sees capacity back.
+            drop(permit);
+            // The receiver is gone when the request timed out or the client left: nothing to do.
+            let _ = tx.send(result.map_err(|payload| panic_message(payload.as_ref())));
+        });
+        let outcome = match tokio::time::timeout(timeout, rx).await {
+            Ok(Ok(Ok(value))) => Ok(value),
+            Ok(Ok(Err(message))) => Err(JobError::Panicked(message)),
+            Ok(Err(_)) => Err(JobError::Panicked("the job ended without an answer".into())),
+            Err(_) => Err(JobError::TimedOut),
+        };
+        if outcome.is_ok() {
+            guard.disarm();
+        }
+        outcome
+    }
+}
+
+/// Why [`AppState::run_job`] has no result.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum JobError {
+    /// The timeout passed first; the job was told to cancel.
+    TimedOut,
+    /// The job panicked; the message, for the log.
+    Panicked(String),
+}
+
+/// Sets the flag when dropped, unless disarmed: a dropped request cancels its job.
+struct CancelOnDrop(Arc<AtomicBool>);
+
+impl CancelOnDrop {
+    fn disarm(self) {
+        std::mem::forget(self);
+    }
+}
+
+impl Drop for CancelOnDrop {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
+}
+
+/// The text of a panic payload.
+pub fn panic_message(payload: &(dyn Any + Send)) -> String {
+    if let Some(s) = payload.downcast_ref::<&str>() {
+        (*s).to_string()
+    } else if let Some(s) = payload.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "a panic without a message".into()
+    }
+}
+
+/// The bounded admission in front of the CPU pool: `workers + queue` permits.
+#[derive(Debug)]
+pub struct Admission {
+    semaphore: Arc<Semaphore>,
+    capacity: usize,
+    workers: usize,
+    queued: Arc<AtomicUsize>,
+}
+
+/// The right to run one analysis; released when dropped.
+#[derive(Debug)]
+pub struct Permit {
+    _permit: OwnedSemaphorePermit,
+}
+
+impl Admission {
+    fn new(capacity: usize, workers: usize) -> Admission {
+        Admission {
+            semaphore: Arc::new(Semaphore::new(capacity)),
+            capacity,
+            workers,
+            queued: Arc::new(AtomicUsize::new(0)),
+        }
+    }
+
+    /// A permit if one is free, at once; `None` means overloaded.
+    pub fn try_admit(&self) -> Option<Permit> {
+        self.semaphore.clone().try_acquire_owned().ok().map(|p| Permit { _permit: p })
+    }
+
+    /// Permits not held right now.
+    pub fn available(&self) -> usize {
+        self.semaphore.available_permits()
+    }
+
+    /// All permits: workers plus queue.
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
+    /// Analyses admitted and waiting for a worker.
+    pub fn queued(&self) -> usize {
+        self.queued.load(Ordering::SeqCst)
+    }
+
+    /// A `Retry-After` hint, seconds: about one analysis time per queued job per worker.
+    pub fn retry_after_s(&self) -> u64 {
+        1 + (self.capacity / self.workers.max(1)) as u64
+    }
+}

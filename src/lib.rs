@@ -1,0 +1,27 @@
+//! plantbranch finds, counts and draws the branches of a plant in a photo.
+//!
+//! The method is Amean, Low, McCarthy & Hancock, *Automatic Plant Branch Segmentation and
+//! Classification Using Vesselness Measure*, ACRA 2013: grey → Frangi vesselness → binarise → size
+//! filter → Hough lines → lines grouped into branches → overlay. Preset `paper` reproduces it with
+//! MATLAB semantics; preset `default` is our own, tuned by measurement.
+//!
+//! # Layout
+//! - [`pipeline`]: the numeric core (std, image, rayon, thiserror only), one module per stage.
+//! - [`params`]: the parameter keys shared by the CLI, the query string and the `params` JSON.
+//! - [`report`]: the analysis JSON.
+//! - [`cli`]: `plantbranch analyze`.
+//! - [`npy`]: numpy `.npy` reading and writing for stage dumps and reference arrays.
+//! - [`config`]: `plantbranch serve` flags and environment variables, resolved into settings.
+//! - [`http`]: the HTTP service — router, layers, problem+json errors, DTOs, OpenAPI, handlers.
+//! - [`startup`]: `Application::build` → `port` → `run_until_stopped`; graceful shutdown.
+//! - [`telemetry`]: request logs (`tracing`, text or JSON) and Prometheus metrics.
+
+pub mod cli;
+pub mod config;
+pub mod http;
+pub mod npy;
+pub mod params;
+pub mod pipeline;
+pub mod report;
+pub mod startup;
+pub mod telemetry;

@@ -1,0 +1,409 @@
+//! The numeric core: the branch pipeline, one module per stage, and the two presets.
+//!
+//! Stages, in order (Amean et al., ACRA 2013, Figure 2): [`gray`] → [`vesselness`] → [`threshold`]
+//! → [`components`] (size filter) → [`hough`] (transform, peaks, segments) → [`branches`] →
+//! [`overlay`]. [`analyze`] runs them all; each stage is also usable alone. This module depends on
+//! std, `image`, `imageproc` (drawing), `rayon` and `thiserror` only — nothing of HTTP or JSON.
+
+pub mod branches;
+pub mod components;
+pub mod decode;
+pub mod definitions;
+pub mod error;
+pub mod gray;
+pub mod hough;
+pub mod overlay;
+pub mod threshold;
+pub mod vesselness;
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use image::RgbImage;
+use image::imageops::{self, FilterType};
+
+use branches::{Branch, BranchOptions};
+use components::SizeFilterOptions;
+use definitions::{Connectivity, GrayF32, Mask, Point, RidgePolarity};
+pub use error::PipelineError;
+use hough::{Accumulator, HoughOptions, HoughSegment, PeakOptions, SegmentOptions};
+use overlay::OverlayOptions;
+use threshold::ThresholdMethod;
+use vesselness::{FrangiOptions, KernelStyle, StructureConstant};
+
+/// The base parameter set; every parameter can be overridden on top of it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Preset {
+    /// The published method with MATLAB semantics (DESIGN.md §5.1).
+    Paper,
+    /// Our own, tuned by measurement (DESIGN.md §5.3).
+    Default,
+}
+
+impl Preset {
+    /// The parameter spelling: `paper` or `default`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Preset::Paper => "paper",
+            Preset::Default => "default",
+        }
+    }
+}
+
+/// Whether an overlay image is drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OverlayMode {
+    /// Draw it (the JSON carries it as `overlay_png`).
+    Inline,
+    /// Skip it.
+    None,
+}
+
+/// Every tunable of the pipeline. Build one with [`Options::preset`], override fields, then
+/// [`Options::validate`] (done by [`analyze`] too).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Options {
+    /// The preset the other values started from.
+    pub preset: Preset,
+    /// Vesselness filter.
+    pub frangi: FrangiOptions,
+    /// Binarisation of the vesselness.
+    pub threshold: ThresholdMethod,
+    /// Size filter.
+    pub size_filter: SizeFilterOptions,
+    /// Hough transform resolution.
+    pub hough: HoughOptions,
+    /// Hough peak picking.
+    pub peaks: PeakOptions,
+    /// Hough segment extraction.
+    pub segments: SegmentOptions,
+    /// Grouping into branches.
+    pub branches: BranchOptions,
+    /// Analyse a copy whose longest side is at most this many pixels; 0 = never downscale.
+    pub max_side_px: u32,
+    /// Whether to draw the overlay.
+    pub overlay_mode: OverlayMode,
+    /// Overlay size.
+    pub overlay: OverlayOptions,
+}
+
+/// Largest accepted σ, pixels: bounds the kernel radius (≤ 4σ = 128 px).
+pub const MAX_SIGMA_PX: f32 = 32.0;
+/// Most σ values accepted.
+pub const MAX_SIGMAS: usize = 16;
+/// Smallest non-zero `max_side_px`: below it nothing of a plant is left to analyse.
+pub const MIN_ANALYSIS_SIDE_PX: u32 = 64;
+
+impl Options {
+    /// The values of `preset`.
+    pub fn preset(preset: Preset) -> Options {
+        match preset {
+            Preset::Paper => Options::paper(),
+            Preset::Default => Options::default_preset(),
+        }
+    }
+
+    /// Preset `paper`: the published method (DESIGN.md §5.1).
+    pub fn paper() -> Options {
+        Options {
+            preset: Preset::Paper,
+            frangi: FrangiOptions {
+                sigmas: vec![0.55],
+                beta: 0.5,
+                c: StructureConstant::Fixed(7.0),
+                polarity: RidgePolarity::Dark,
+                kernels: KernelStyle::Kroon,
+            },
+            threshold: ThresholdMethod::Otsu,
+            size_filter: SizeFilterOptions { min_area_px: 50, connectivity: Connectivity::Eight },
+            hough: HoughOptions { theta_step_deg: 1.0, rho_step_px: 1.0 },
+            peaks: PeakOptions { num_peaks: 20, threshold_ratio: 0.5 },
+            segments: SegmentOptions { fill_gap_px: 20.0, min_length_px: 40.0 },
+            branches: BranchOptions { merge_angle_deg: 5.0, merge_rho_px: 15.0, outlier_px: 5.0 },
+            max_side_px: 0,
+            overlay_mode: OverlayMode::Inline,
+            overlay: OverlayOptions { max_side_px: 1600 },
+        }
+    }
+
+    /// Preset `default`: scale-normalised multi-scale Frangi with zero-sum kernels and an automatic
+    /// structure constant, analysed at a bounded resolution (DESIGN.md §5.3).
+    pub fn default_preset() -> Options {
+        Options {
+            preset: Preset::Default,
+            frangi: FrangiOptions {
+                sigmas: vec![1.0, 2.0, 3.0, 4.0],
+                beta: 0.5,
+                c: StructureConstant::Auto,
+                polarity: RidgePolarity::Dark,
+                kernels: KernelStyle::ZeroSum,
+            },
+            peaks: PeakOptions { num_peaks: 20, threshold_ratio: 0.3 },
+            max_side_px: 1024,
+            ..Options::paper()
+        }
+    }
+
+    /// Checks every value against its allowed range; the error names the parameter key.
+    pub fn validate(&self) -> Result<(), PipelineError> {
+        let f = &self.frangi;
+        if f.sigmas.is_empty() || f.sigmas.len() > MAX_SIGMAS {
+            let value = format!("{} values", f.sigmas.len());
+            return Err(PipelineError::invalid("sigmas", value, "1 to 16 values, each in (0, 32] px"));
+        }
+        for &s in &f.sigmas {
+            if !(s > 0.0 && s <= MAX_SIGMA_PX) {
+                return Err(PipelineError::invalid("sigmas", s, "each value in (0, 32] px"));
+            }
+        }
+        positive("beta", f64::from(f.beta))?;
+        if let StructureConstant::Fixed(c) = f.c {
+            positive("c", f64::from(c))?;
+        }
+        if let ThresholdMethod::Fixed(t) = self.threshold
+            && !(0.0..=1.0).contains(&t)
+        {
+            return Err(PipelineError::invalid("threshold", t, "`otsu` or a number in [0, 1]"));
+        }
+        in_range("theta_step_deg", self.hough.theta_step_deg, 0.1, 10.0)?;
+        in_range("rho_step_px", self.hough.rho_step_px, 0.1, 10.0)?;
+        if !(1..=1000).contains(&self.peaks.num_peaks) {
+            return Err(PipelineError::invalid("num_peaks", self.peaks.num_peaks, "an integer in [1, 1000]"));
+        }
+        let ratio = self.peaks.threshold_ratio;
+        if !(ratio > 0.0 && ratio <= 1.0) {
+            return Err(PipelineError::invalid("peak_threshold", ratio, "a number in (0, 1]"));
+        }
+        non_negative("fill_gap_px", self.segments.fill_gap_px)?;
+        non_negative("min_length_px", self.segments.min_length_px)?;
+        non_negative("merge_angle_deg", self.branches.merge_angle_deg)?;
+        non_negative("merge_rho_px", self.branches.merge_rho_px)?;
+        non_negative("outlier_px", self.branches.outlier_px)?;
+        if self.max_side_px != 0 && self.max_side_px < MIN_ANALYSIS_SIDE_PX {
+            return Err(PipelineError::invalid(
+                "max_side_px",
+                self.max_side_px,
+                "0 (never downscale) or an integer ≥ 64",
+            ));
+        }
+        if !(64..=8192).contains(&self.overlay.max_side_px) {
+            return Err(PipelineError::invalid(
+                "overlay_max_side_px",
+                self.overlay.max_side_px,
+                "an integer in [64, 8192]",
+            ));
+        }
+        Ok(())
+    }
+}
+
+fn positive(name: &str, v: f64) -> Result<(), PipelineError> {
+    if v.is_finite() && v > 0.0 { Ok(()) } else { Err(PipelineError::invalid(name, v, "a finite number > 0")) }
+}
+
+fn non_negative(name: &str, v: f64) -> Result<(), PipelineError> {
+    if v.is_finite() && v >= 0.0 { Ok(()) } else { Err(PipelineError::invalid(name, v, "a finite number ≥ 0")) }
+}
+
+fn in_range(name: &str, v: f64, lo: f64, hi: f64) -> Result<(), PipelineError> {
+    if v >= lo && v <= hi { Ok(()) } else { Err(PipelineError::invalid(name, v, &format!("a number in [{lo}, {hi}]"))) }
+}
+
+/// Wall-clock time spent in each stage.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StageTimings {
+    /// Downscaling and grey conversion plus the vesselness filter.
+    pub vesselness: Duration,
+    /// Threshold selection and binarisation.
+    pub threshold: Duration,
+    /// Size filter.
+    pub size_filter: Duration,
+    /// Transform, peaks and segments.
+    pub hough: Duration,
+    /// Grouping and fitting.
+    pub branches: Duration,
+    /// Drawing the overlay.
+    pub overlay: Duration,
+}
+
+/// Every intermediate result, in the analysed frame (DESIGN.md §3 `--dump`).
+#[derive(Debug, Clone)]
+pub struct Stages {
+    /// Grey levels, 0–255.
+    pub gray: GrayF32,
+    /// Vesselness, 0–1.
+    pub vesselness: GrayF32,
+    /// The level used to binarise.
+    pub threshold_level: f32,
+    /// After thresholding.
+    pub mask: Mask,
+    /// After the size filter.
+    pub filtered: Mask,
+    /// The Hough accumulator.
+    pub accumulator: Accumulator,
+    /// All Hough segments.
+    pub segments: Vec<HoughSegment>,
+}
+
+/// What [`analyze_with`] keeps besides the result.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StageCapture {
+    /// Only the branches (and the overlay).
+    Discard,
+    /// Every intermediate result too.
+    Keep,
+}
+
+/// Run-time controls of an analysis.
+#[derive(Debug, Clone, Copy)]
+pub struct Control<'a> {
+    /// When set to true, the analysis stops at the next stage boundary with
+    /// [`PipelineError::Cancelled`].
+    pub cancel: Option<&'a AtomicBool>,
+    /// Whether to keep intermediate stages.
+    pub capture: StageCapture,
+}
+
+impl Default for Control<'_> {
+    fn default() -> Self {
+        Control { cancel: None, capture: StageCapture::Discard }
+    }
+}
+
+/// The result of [`analyze`].
+#[derive(Debug, Clone)]
+pub struct Analysis {
+    /// Branches in the photo's pixel coordinates, by votes descending.
+    pub branches: Vec<Branch>,
+    /// The photo's size, pixels.
+    pub width: u32,
+    /// The photo's size, pixels.
+    pub height: u32,
+    /// The size of the copy that was analysed (equal to the photo's unless downscaled).
+    pub analysed_width: u32,
+    /// See `analysed_width`.
+    pub analysed_height: u32,
+    /// Time per stage.
+    pub timings: StageTimings,
+    /// The overlay, if [`OverlayMode::Inline`].
+    pub overlay: Option<image::RgbImage>,
+    /// Intermediate results, if [`StageCapture::Keep`].
+    pub stages: Option<Box<Stages>>,
+}
+
+/// Runs the whole pipeline on `photo` with `options`.
+pub fn analyze(photo: &RgbImage, options: &Options) -> Result<Analysis, PipelineError> {
+    analyze_with(photo, options, &Control::default())
+}
+
+/// [`analyze`] with cancellation and stage capture.
+pub fn analyze_with(photo: &RgbImage, options: &Options, control: &Control) -> Result<Analysis, PipelineError> {
+    options.validate()?;
+    let (width, height) = photo.dimensions();
+    if width == 0 || height == 0 {
+        return Err(PipelineError::TooSmall { width, height, min_side: 1 });
+    }
+    let check = || match control.cancel {
+        Some(flag) if flag.load(Ordering::Relaxed) => Err(PipelineError::Cancelled),
+        _ => Ok(()),
+    };
+    let mut timings = StageTimings::default();
+
+    let t = Instant::now();
+    let downscaled = downscale_to_fit(photo, options.max_side_px);
+    let analysed = downscaled.as_ref().unwrap_or(photo);
+    let (aw, ah) = analysed.dimensions();
+    let gray = gray::rgb_to_gray(analysed);
+    let vesselness = vesselness::frangi(&gray, &options.frangi);
+    timings.vesselness = t.elapsed();
+    check()?;
+
+    let t = Instant::now();
+    let level = threshold::threshold_level(&vesselness, options.threshold);
+    let mask = threshold::binarize(&vesselness, level);
+    timings.threshold = t.elapsed();
+
+    let t = Instant::now();
+    let filtered = components::remove_small_components(&mask, &options.size_filter);
+    timings.size_filter = t.elapsed();
+    check()?;
+
+    let t = Instant::now();
+    let accumulator = hough::hough_transform(&filtered, &options.hough);
+    let peaks = hough::find_peaks(&accumulator, &options.peaks);
+    let segments = hough::extract_segments(&filtered, &accumulator, &peaks, &options.segments);
+    timings.hough = t.elapsed();
+    check()?;
+
+    let t = Instant::now();
+    let (sx, sy) = (f64::from(width) / f64::from(aw), f64::from(height) / f64::from(ah));
+    let to_photo = |p: Point| Point::new((p.x + 0.5) * sx - 0.5, (p.y + 0.5) * sy - 0.5);
+    let found = branches::cluster_lines(&segments, &options.branches);
+    let branches: Vec<Branch> =
+        if downscaled.is_some() { found.iter().map(|b| b.mapped(to_photo)).collect() } else { found };
+    timings.branches = t.elapsed();
+
+    let t = Instant::now();
+    let overlay = match options.overlay_mode {
+        OverlayMode::Inline => Some(overlay::draw_overlay(photo, &branches, &options.overlay)),
+        OverlayMode::None => None,
+    };
+    timings.overlay = t.elapsed();
+
+    let stages = match control.capture {
+        StageCapture::Keep => {
+            Some(Box::new(Stages { gray, vesselness, threshold_level: level, mask, filtered, accumulator, segments }))
+        }
+        StageCapture::Discard => None,
+    };
+    Ok(Analysis { branches, width, height, analysed_width: aw, analysed_height: ah, timings, overlay, stages })
+}
+
+/// A copy of `photo` whose longest side is `max_side_px`, or `None` when it already fits (or
+/// `max_side_px` is 0).
+fn downscale_to_fit(photo: &RgbImage, max_side_px: u32) -> Option<RgbImage> {
+    let (w, h) = photo.dimensions();
+    let longest = w.max(h);
+    if max_side_px == 0 || longest <= max_side_px {
+        return None;
+    }
+    let scale = f64::from(max_side_px) / f64::from(longest);
+    let nw = ((f64::from(w) * scale).round() as u32).max(1);
+    let nh = ((f64::from(h) * scale).round() as u32).max(1);
+    Some(imageops::resize(photo, nw, nh, FilterType::Triangle))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_validate() {
+        Options::paper().validate().unwrap();
+        Options::default_preset().validate().unwrap();
+    }
+
+    #[test]
+    fn validation_names_the_parameter() {
+        let mut o = Options::paper();
+        o.frangi.sigmas = vec![0.0];
+        assert!(matches!(o.validate(), Err(PipelineError::InvalidParameter { name, .. }) if name == "sigmas"));
+        let mut o = Options::paper();
+        o.frangi.beta = f32::NAN;
+        assert!(matches!(o.validate(), Err(PipelineError::InvalidParameter { name, .. }) if name == "beta"));
+        let mut o = Options::paper();
+        o.peaks.num_peaks = 0;
+        assert!(matches!(o.validate(), Err(PipelineError::InvalidParameter { name, .. }) if name == "num_peaks"));
+        let mut o = Options::paper();
+        o.hough.theta_step_deg = 0.0;
+        assert!(matches!(o.validate(), Err(PipelineError::InvalidParameter { name, .. }) if name == "theta_step_deg"));
+    }
+
+    #[test]
+    fn cancelled_analysis_stops() {
+        let photo = RgbImage::from_pixel(64, 64, image::Rgb([200, 200, 200]));
+        let flag = AtomicBool::new(true);
+        let control = Control { cancel: Some(&flag), capture: StageCapture::Discard };
+        assert_eq!(analyze_with(&photo, &Options::paper(), &control).unwrap_err(), PipelineError::Cancelled);
+    }
+}

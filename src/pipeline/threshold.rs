@@ -1,0 +1,107 @@
+//! Binarisation of the vesselness map: MATLAB `graythresh` (Otsu) and `im2bw`.
+//!
+//! References: N. Otsu, *A Threshold Selection Method from Gray-Level Histograms*, IEEE Trans. SMC
+//! 9(1), 1979, doi:10.1109/TSMC.1979.4310076; MATLAB `graythresh` and `im2bw` documentation.
+
+use super::definitions::{GrayF32, Mask};
+
+/// How the vesselness (in `[0, 1]`) is turned into a mask.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ThresholdMethod {
+    /// MATLAB `graythresh`: Otsu's level on a 256-bin histogram of `round(255·V)`.
+    Otsu,
+    /// A fixed level in `[0, 1]`.
+    Fixed(f32),
+}
+
+/// MATLAB `graythresh` of an image with values in `[0, 1]`: the Otsu level in `[0, 1]`.
+///
+/// Values are quantised as `im2uint8` does (`round(255·v)`, half away from zero, clamped to
+/// 0–255); non-finite values count as 0. When several bins share the maximal between-class variance
+/// their mean index is used; when no finite maximum exists (a constant image) the level is 0.
+pub fn otsu_level(image: &GrayF32) -> f32 {
+    let mut counts = [0u64; 256];
+    for &v in image.as_raw() {
+        let q = if v.is_finite() { (255.0 * v).round().clamp(0.0, 255.0) as usize } else { 0 };
+        counts[q] += 1;
+    }
+    let total = image.as_raw().len() as f64;
+    if total == 0.0 {
+        return 0.0;
+    }
+    // omega(k) and mu(k) are cumulative sums with 1-based bin indices k, as in graythresh.m.
+    let mut omega = [0f64; 256];
+    let mut mu = [0f64; 256];
+    let (mut w, mut m) = (0.0, 0.0);
+    for k in 0..256 {
+        let p = counts[k] as f64 / total;
+        w += p;
+        m += p * (k + 1) as f64;
+        omega[k] = w;
+        mu[k] = m;
+    }
+    let mu_t = mu[255];
+    let sigma_b: Vec<f64> =
+        (0..256).map(|k| (mu_t * omega[k] - mu[k]).powi(2) / (omega[k] * (1.0 - omega[k]))).collect();
+    // MATLAB's max ignores NaN; 0/0 at the ends is NaN, x/0 is inf (then "no finite maximum").
+    let max = sigma_b.iter().copied().filter(|v| !v.is_nan()).fold(f64::NEG_INFINITY, f64::max);
+    if !max.is_finite() {
+        return 0.0;
+    }
+    let idx: Vec<f64> = (0..256).filter(|&k| sigma_b[k] == max).map(|k| (k + 1) as f64).collect();
+    let mean_idx = idx.iter().sum::<f64>() / idx.len() as f64;
+    ((mean_idx - 1.0) / 255.0) as f32
+}
+
+/// The level `method` selects for `image`.
+pub fn threshold_level(image: &GrayF32, method: ThresholdMethod) -> f32 {
+    match method {
+        ThresholdMethod::Otsu => otsu_level(image),
+        ThresholdMethod::Fixed(level) => level,
+    }
+}
+
+/// MATLAB `im2bw(image, level)`: foreground (255) where the value is strictly greater than `level`.
+pub fn binarize(image: &GrayF32, level: f32) -> Mask {
+    let data = image.as_raw().iter().map(|&v| if v > level { 255 } else { 0 }).collect();
+    Mask::from_raw(image.width(), image.height(), data).expect("one mask value per pixel")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn image(values: &[f32]) -> GrayF32 {
+        GrayF32::from_raw(values.len() as u32, 1, values.to_vec()).unwrap()
+    }
+
+    #[test]
+    fn constant_image_has_level_zero() {
+        assert_eq!(otsu_level(&image(&[0.3; 20])), 0.0);
+        assert_eq!(otsu_level(&image(&[0.0; 20])), 0.0);
+    }
+
+    #[test]
+    fn two_levels_are_split_between_them() {
+        // Every bin between the two values separates them equally well; graythresh takes the mean
+        // of the tied bins, so the level falls between the two quantised values.
+        let level = otsu_level(&image(&[0.2, 0.2, 0.8, 0.8]));
+        let q_low = (0.2f32 * 255.0).round();
+        let q_high = (0.8f32 * 255.0).round();
+        assert!(level * 255.0 >= q_low && level * 255.0 < q_high, "level {level}");
+        let mask = binarize(&image(&[0.2, 0.2, 0.8, 0.8]), level);
+        assert_eq!(mask.as_raw(), &vec![0, 0, 255, 255]);
+    }
+
+    #[test]
+    fn binarize_is_strictly_greater() {
+        let mask = binarize(&image(&[0.4, 0.5, 0.6]), 0.5);
+        assert_eq!(mask.as_raw(), &vec![0, 0, 255]);
+    }
+
+    #[test]
+    fn nan_counts_as_zero() {
+        let level = otsu_level(&image(&[f32::NAN, 0.0, 1.0, 1.0]));
+        assert!(level.is_finite());
+    }
+}

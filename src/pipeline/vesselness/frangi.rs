@@ -1,0 +1,272 @@
+//! The multi-scale Frangi vesselness measure of a grey image (Frangi et al. 1998, eq. (15) in 2-D).
+
+use std::borrow::Cow;
+
+use image::ImageBuffer;
+use rayon::prelude::*;
+
+use super::hessian::{Execution, HessianRow, ROWS_PER_TASK, RowScratch, SeparableHessian, eigenvalues};
+use super::kernels::ScaleKernels;
+use crate::pipeline::definitions::{GrayF32, RidgePolarity};
+
+/// Parameters of [`frangi`], named as in Frangi et al. and in Kroon's `FrangiFilter2D`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrangiOptions {
+    /// Gaussian scales σ in pixels, each in `(0, 32]`; a ridge of Gaussian half-width `w` responds
+    /// most at σ ≈ √2·w. The output is the per-pixel maximum over these scales.
+    pub sigmas: Vec<f32>,
+    /// β (Kroon's `FrangiBetaOne`, 0.5 in the paper): how strongly a blob-like pixel (`|λa| ≈ |λb|`)
+    /// is suppressed; smaller β suppresses more.
+    pub beta: f32,
+    /// c (Kroon's `FrangiBetaTwo`), on 0–255 grey levels: the Hessian strength at which a ridge counts
+    /// as structure rather than noise; larger c needs more contrast.
+    pub c: StructureConstant,
+    /// Which ridges respond: dark on light or light on dark.
+    pub polarity: RidgePolarity,
+    /// Which derivative kernels and border rule compute the Hessian.
+    pub kernels: KernelStyle,
+}
+
+/// How the structure constant c of [`FrangiOptions::c`] is chosen.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum StructureConstant {
+    /// This c, in grey levels (the same units as the σ²-scaled Hessian), > 0.
+    Fixed(f32),
+    /// `c = ½ · max ‖σ²H‖_F`, the maximum taken over every pixel and every scale of the Frobenius
+    /// norm `√(Hxx² + 2·Hxy² + Hyy²) = √(λa² + λb²)` of the scale-normalised Hessian — Frangi et al.'s
+    /// "half the value of the maximum Hessian norm", applied once across all scales (scikit-image
+    /// takes it from the first scale only). Scaling the image by k scales c by k, so the output does
+    /// not depend on contrast. It costs a second pass of convolutions. A flat image (max norm 0) gives
+    /// V = 0 everywhere.
+    Auto,
+}
+
+/// Which Hessian kernels [`frangi`] uses (see [`ScaleKernels`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum KernelStyle {
+    /// The paper's, as Kroon's `Hessian2D`: sampled Gaussian 2nd-derivative kernels on
+    /// `−round(3σ)…round(3σ)`, not renormalised, zero padding, × σ² ([`ScaleKernels::kroon`]).
+    /// They do not sum to zero, so flat regions respond in proportion to their brightness.
+    Kroon,
+    /// Ours: σ²-normalised separable kernels corrected to be exact on quadratics (so they sum to 0),
+    /// radius `ceil(4σ)`, reflecting borders ([`ScaleKernels::zero_sum`]). Since the kernels ignore
+    /// a constant offset, the image is first centred on its mid-range `(min + max)/2`, which only
+    /// reduces rounding error (a flat image gives exactly 0).
+    ZeroSum,
+}
+
+/// Kroon replaces `λb = 0` by MATLAB's `eps` (f64 machine epsilon) before dividing by it.
+const KROON_EPS: f32 = f64::EPSILON as f32;
+
+/// Per-pixel maximum over scales of the Frangi vesselness, in [0, 1]; same size as the input.
+///
+/// At each σ, with λa, λb the eigenvalues of the σ²-scaled Hessian (`|λa| ≤ |λb|`),
+/// `V = exp(−(λa/λb)²/(2β²))·(1 − exp(−(λa² + λb²)/(2c²)))`, and V = 0 where `λb < 0` for
+/// [`RidgePolarity::Dark`] (`λb > 0` for [`RidgePolarity::Bright`]); `λb = 0` is replaced by `eps`
+/// first, as in Kroon's code. Uses rayon for images of at least
+/// [`super::hessian::PARALLEL_MIN_PIXELS`] pixels.
+///
+/// References: A. F. Frangi, W. J. Niessen, K. L. Vincken, M. A. Viergever, *Multiscale vessel
+/// enhancement filtering*, MICCAI 1998, doi:10.1007/BFb0056195; D.-J. Kroon, *Hessian based Frangi
+/// Vesselness filter*, MATLAB File Exchange 24409.
+pub fn frangi(image: &GrayF32, options: &FrangiOptions) -> GrayF32 {
+    frangi_with(image, options, Execution::for_size(image.width() as usize, image.height() as usize))
+}
+
+/// [`frangi`] with the execution mode chosen by the caller (the output does not depend on it).
+pub fn frangi_with(image: &GrayF32, options: &FrangiOptions, execution: Execution) -> GrayF32 {
+    debug_assert!(!options.sigmas.is_empty(), "sigmas must not be empty");
+    debug_assert!(options.sigmas.iter().all(|&s| s > 0.0 && s <= 32.0), "sigmas must be in (0, 32]");
+    debug_assert!(options.beta > 0.0 && options.beta.is_finite(), "beta must be positive");
+    debug_assert!(
+        match options.c {
+            StructureConstant::Fixed(c) => c > 0.0 && c.is_finite(),
+            StructureConstant::Auto => true,
+        },
+        "c must be positive"
+    );
+    let (w, h) = (image.width(), image.height());
+    let (width, height) = (w as usize, h as usize);
+    let mut out = vec![0.0f32; width * height];
+    if width == 0 || height == 0 {
+        return to_image(w, h, out);
+    }
+
+    let (input, kernels): (Cow<'_, [f32]>, Vec<ScaleKernels>) = match options.kernels {
+        KernelStyle::Kroon => {
+            (Cow::Borrowed(image.as_raw()), options.sigmas.iter().map(|&s| ScaleKernels::kroon(s)).collect())
+        }
+        KernelStyle::ZeroSum => {
+            let (lo, hi) =
+                image.as_raw().iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+            let mid = if lo.is_finite() && hi.is_finite() { 0.5 * lo + 0.5 * hi } else { 0.0 };
+            let centred = image.as_raw().iter().map(|&v| v - mid).collect();
+            (Cow::Owned(centred), options.sigmas.iter().map(|&s| ScaleKernels::zero_sum(s)).collect())
+        }
+    };
+    let mut engine = SeparableHessian::new(width, height);
+
+    let c = match options.c {
+        StructureConstant::Fixed(c) => c,
+        StructureConstant::Auto => {
+            // First pass: the largest squared Frobenius norm over all scales, per pixel in `out`.
+            for k in &kernels {
+                engine.prepare(&input, k, execution);
+                for_each_row(&engine, k, execution, &mut out, width, |row, out_row| {
+                    for (o, ((&xx, &xy), &yy)) in out_row.iter_mut().zip(row.xx.iter().zip(row.xy).zip(row.yy)) {
+                        *o = o.max(xx * xx + 2.0 * xy * xy + yy * yy);
+                    }
+                });
+            }
+            let max_norm = out.iter().fold(0.0f32, |m, &v| m.max(v)).sqrt();
+            out.fill(0.0);
+            let c = 0.5 * max_norm;
+            if !(c > 0.0 && c.is_finite()) {
+                return to_image(w, h, out);
+            }
+            c
+        }
+    };
+
+    let measure = Measure {
+        inv_two_beta_sq: 1.0 / (2.0 * options.beta * options.beta),
+        inv_two_c_sq: 1.0 / (2.0 * c * c),
+        // Rejected where sign·λb < 0: λb < 0 for dark ridges, λb > 0 for bright ones.
+        sign: match options.polarity {
+            RidgePolarity::Dark => 1.0,
+            RidgePolarity::Bright => -1.0,
+        },
+    };
+    for k in &kernels {
+        engine.prepare(&input, k, execution);
+        for_each_row(&engine, k, execution, &mut out, width, |row, out_row| measure.accumulate_row(row, out_row));
+    }
+    to_image(w, h, out)
+}
+
+/// The scale-independent constants of the vesselness measure.
+#[derive(Debug, Clone, Copy)]
+struct Measure {
+    inv_two_beta_sq: f32,
+    inv_two_c_sq: f32,
+    sign: f32,
+}
+
+impl Measure {
+    /// `out[x] = max(out[x], V(x))` along one row (written as straight-line code so it vectorises).
+    #[inline]
+    fn accumulate_row(&self, row: HessianRow<'_>, out: &mut [f32]) {
+        for (o, ((&xx, &xy), &yy)) in out.iter_mut().zip(row.xx.iter().zip(row.xy).zip(row.yy)) {
+            let (la, lb) = eigenvalues(xx, xy, yy);
+            let lb = if lb == 0.0 { KROON_EPS } else { lb };
+            let rb = (la / lb) * (la / lb); // Frangi's R_B², eq. (11)
+            let s2 = la * la + lb * lb; // S², eq. (12)
+            let v = exp_nonpositive(-rb * self.inv_two_beta_sq) * (1.0 - exp_nonpositive(-s2 * self.inv_two_c_sq)); // eq. (15)
+            let v = if self.sign * lb < 0.0 { 0.0 } else { v };
+            *o = o.max(v);
+        }
+    }
+}
+
+/// Calls `visit` with the Hessian row `y` and the output row `y`, for every row.
+fn for_each_row<F>(
+    engine: &SeparableHessian,
+    kernels: &ScaleKernels,
+    execution: Execution,
+    out: &mut [f32],
+    width: usize,
+    visit: F,
+) where
+    F: Fn(HessianRow<'_>, &mut [f32]) + Sync,
+{
+    let job =
+        |scratch: &mut RowScratch, (y, out_row): (usize, &mut [f32])| visit(engine.row(kernels, y, scratch), out_row);
+    match execution {
+        Execution::Serial => {
+            let mut scratch = RowScratch::new(width);
+            out.chunks_mut(width).enumerate().for_each(|item| job(&mut scratch, item));
+        }
+        Execution::Parallel => out
+            .par_chunks_mut(width)
+            .enumerate()
+            .with_min_len(ROWS_PER_TASK)
+            .for_each_init(|| RowScratch::new(width), job),
+    }
+}
+
+/// `e^x` for `x ≤ 0` (clamped at −87, where it is ≈ 1.6e-38), relative error below 3e-7, without
+/// branches or library calls so that the row loop vectorises.
+#[inline(always)]
+fn exp_nonpositive(x: f32) -> f32 {
+    // 1.5·2²³: adding it rounds to an integer and leaves that integer in the low mantissa bits.
+    const ROUNDER: f32 = 12_582_912.0;
+    const LN2_HI: f32 = 0.693_145_75;
+    const LN2_LO: f32 = 1.428_606_8e-6;
+    let x = if x >= -87.0 { x.min(0.0) } else { -87.0 }; // NaN → −87 too
+    let t = x * std::f32::consts::LOG2_E + ROUNDER;
+    let n = t - ROUNDER;
+    // e^x = 2^n · e^r with |r| ≤ ln2/2 (Cody–Waite reduction).
+    let r = x - n * LN2_HI - n * LN2_LO;
+    let p = 1.0 + r * (1.0 + r * (0.5 + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0))))));
+    let exponent = t.to_bits().wrapping_sub(ROUNDER.to_bits()) as i32; // n, in [−126, 0]
+    p * f32::from_bits(((exponent + 127) as u32) << 23)
+}
+
+fn to_image(w: u32, h: u32, data: Vec<f32>) -> GrayF32 {
+    ImageBuffer::from_raw(w, h, data).expect("buffer matches the image size")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use image::Luma;
+
+    fn options(kernels: KernelStyle, sigmas: &[f32], c: StructureConstant, polarity: RidgePolarity) -> FrangiOptions {
+        FrangiOptions { sigmas: sigmas.to_vec(), beta: 0.5, c, polarity, kernels }
+    }
+
+    #[test]
+    fn fast_exp_matches_std() {
+        let mut worst = 0.0f64;
+        for i in 0..=200_000 {
+            let x = -87.0 * f64::from(i) / 200_000.0;
+            let got = f64::from(exp_nonpositive(x as f32));
+            let want = f64::from(x as f32).exp();
+            worst = worst.max((got - want).abs() / want);
+        }
+        assert!(worst < 3e-7, "worst relative error {worst}");
+        assert_eq!(exp_nonpositive(0.0), 1.0);
+        assert!(exp_nonpositive(-1e30) < 2e-38);
+        assert!(exp_nonpositive(f32::NAN).is_finite());
+    }
+
+    #[test]
+    fn a_dark_line_responds_on_the_line_only() {
+        // ASCII art: a dark vertical line (.) on a light background (#).
+        let art = ["##.##", "##.##", "##.##", "##.##", "##.##"];
+        let image = GrayF32::from_fn(5, 5, |x, y| {
+            Luma([if art[y as usize].as_bytes()[x as usize] == b'.' { 50.0 } else { 200.0 }])
+        });
+        for style in [KernelStyle::Kroon, KernelStyle::ZeroSum] {
+            let v = frangi(&image, &options(style, &[0.55], StructureConstant::Fixed(7.0), RidgePolarity::Dark));
+            assert!(v.get_pixel(2, 2)[0] > 0.9, "{style:?}");
+            assert!(v.get_pixel(0, 2)[0] < 0.1, "{style:?}");
+            let bright = frangi(&image, &options(style, &[0.55], StructureConstant::Fixed(7.0), RidgePolarity::Bright));
+            assert_eq!(bright.get_pixel(2, 2)[0], 0.0, "{style:?}");
+        }
+    }
+
+    #[test]
+    fn parallel_equals_serial() {
+        let image = GrayF32::from_fn(320, 260, |x, y| {
+            Luma([((x * 7 + y * 13) % 23) as f32 * 10.0 + ((x / 9 + y / 5) % 2) as f32 * 40.0])
+        });
+        for (style, sigmas, c) in [
+            (KernelStyle::Kroon, &[0.55f32][..], StructureConstant::Fixed(7.0)),
+            (KernelStyle::ZeroSum, &[1.0, 2.0, 4.0][..], StructureConstant::Auto),
+        ] {
+            let o = options(style, sigmas, c, RidgePolarity::Dark);
+            assert_eq!(frangi_with(&image, &o, Execution::Serial), frangi_with(&image, &o, Execution::Parallel));
+        }
+    }
+}

@@ -1,0 +1,458 @@
+//! The σ²-scaled Hessian of an image at one scale by separable convolution, and the closed-form
+//! eigenvalues of a symmetric 2×2 matrix.
+//!
+//! Axes follow [`crate::pipeline::definitions`]: `x` is the column, `y` the row, so `xx` is
+//! ∂²/∂col², `yy` is ∂²/∂row² and `xy` the cross term. Kroon's `Hessian2D` names them the other way
+//! round (his `Dxx` differentiates along rows, i.e. our `yy`); scikit-image's `order='rc'` gives
+//! `[Hrr, Hrc, Hcc] = [yy, xy, xx]`.
+//!
+//! # Layout of the fast path
+//! Two passes per scale. The horizontal pass filters each row with the three 1-D kernels at once
+//! (smooth, first, second) into three full-size buffers; the vertical pass combines, for one output
+//! row, the buffered rows `y ± j` into `xx`, `xy`, `yy`. Both loops run over `x` innermost on
+//! contiguous slices (even/odd kernel symmetry halves the multiplies), so LLVM vectorises them. With
+//! [`Execution::Parallel`] rayon splits the rows into tasks of at least [`ROWS_PER_TASK`] rows; each
+//! task owns its scratch row buffers, and every row is computed by the same code in both modes, so
+//! the parallel output is bit-identical to the serial one.
+
+use image::ImageBuffer;
+use rayon::prelude::*;
+
+use super::kernels::{Border, ScaleKernels, full_kernel};
+use crate::pipeline::definitions::GrayF32;
+
+/// Images with at least this many pixels (256 × 256) use rayon in [`Execution::for_size`].
+pub const PARALLEL_MIN_PIXELS: usize = 256 * 256;
+
+/// Minimum number of consecutive rows one rayon task processes.
+pub const ROWS_PER_TASK: usize = 16;
+
+/// Whether the row loops run on the current thread or on rayon's pool.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Execution {
+    /// Everything on the calling thread.
+    Serial,
+    /// Rows split across rayon's pool, at least [`ROWS_PER_TASK`] rows per task.
+    Parallel,
+}
+
+impl Execution {
+    /// [`Execution::Parallel`] for images of at least [`PARALLEL_MIN_PIXELS`] pixels, else serial.
+    pub fn for_size(width: usize, height: usize) -> Self {
+        if width.saturating_mul(height) >= PARALLEL_MIN_PIXELS { Execution::Parallel } else { Execution::Serial }
+    }
+}
+
+/// Three mutable rows as the nested tuple `zip` produces.
+type MutRows3<'a> = ((&'a mut [f32], &'a mut [f32]), &'a mut [f32]);
+
+/// The three σ²-scaled Hessian components of an image, each the size of the image.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Hessian {
+    /// ∂²/∂x² (along columns; scikit-image `Hcc`, Kroon `Dyy`).
+    pub xx: GrayF32,
+    /// ∂²/∂x∂y (scikit-image `Hrc`, Kroon `Dxy`).
+    pub xy: GrayF32,
+    /// ∂²/∂y² (along rows; scikit-image `Hrr`, Kroon `Dxx`).
+    pub yy: GrayF32,
+}
+
+/// One output row of the Hessian: `xx[x]`, `xy[x]`, `yy[x]` for every column `x`.
+#[derive(Debug, Clone, Copy)]
+pub struct HessianRow<'a> {
+    /// ∂²/∂x² along the row.
+    pub xx: &'a [f32],
+    /// ∂²/∂x∂y along the row.
+    pub xy: &'a [f32],
+    /// ∂²/∂y² along the row.
+    pub yy: &'a [f32],
+}
+
+/// The Hessian of `image` at the scale of `kernels` (fast separable path).
+pub fn hessian(image: &GrayF32, kernels: &ScaleKernels, execution: Execution) -> Hessian {
+    let (w, h) = (image.width() as usize, image.height() as usize);
+    let mut planes = [vec![0.0f32; w * h], vec![0.0f32; w * h], vec![0.0f32; w * h]];
+    if w > 0 && h > 0 {
+        let mut engine = SeparableHessian::new(w, h);
+        engine.prepare(image.as_raw(), kernels, execution);
+        let [xx, xy, yy] = &mut planes;
+        let row_job = |scratch: &mut RowScratch, (y, ((xx, xy), yy)): (usize, MutRows3<'_>)| {
+            let row = engine.row(kernels, y, scratch);
+            xx.copy_from_slice(row.xx);
+            xy.copy_from_slice(row.xy);
+            yy.copy_from_slice(row.yy);
+        };
+        match execution {
+            Execution::Serial => {
+                let mut scratch = RowScratch::new(w);
+                xx.chunks_mut(w)
+                    .zip(xy.chunks_mut(w))
+                    .zip(yy.chunks_mut(w))
+                    .enumerate()
+                    .for_each(|item| row_job(&mut scratch, item));
+            }
+            Execution::Parallel => xx
+                .par_chunks_mut(w)
+                .zip(xy.par_chunks_mut(w))
+                .zip(yy.par_chunks_mut(w))
+                .enumerate()
+                .with_min_len(ROWS_PER_TASK)
+                .for_each_init(|| RowScratch::new(w), row_job),
+        }
+    }
+    let [xx, xy, yy] = planes.map(|p| to_image(w, h, p));
+    Hessian { xx, xy, yy }
+}
+
+/// The Hessian by direct 2-D correlation with the outer products of the kernels, accumulated in
+/// f64: the scalar reference the fast path is tested against. O((2r + 1)²) per pixel.
+pub fn hessian_reference(image: &GrayF32, kernels: &ScaleKernels) -> Hessian {
+    let (w, h) = (image.width() as usize, image.height() as usize);
+    let smooth = full_kernel(&kernels.smooth, false);
+    let first = full_kernel(&kernels.first, true);
+    let second = full_kernel(&kernels.second, false);
+    let r = kernels.radius as isize;
+    let pixel = |y: isize, x: isize| -> f64 {
+        match (source_index(y, h, kernels.border), source_index(x, w, kernels.border)) {
+            (Some(y), Some(x)) => f64::from(image.as_raw()[y * w + x]),
+            _ => 0.0,
+        }
+    };
+    let correlate = |ky: &[f32], kx: &[f32], y: usize, x: usize| -> f32 {
+        let mut acc = 0.0f64;
+        for i in -r..=r {
+            for j in -r..=r {
+                let k = f64::from(ky[(i + r) as usize]) * f64::from(kx[(j + r) as usize]);
+                acc += k * pixel(y as isize + i, x as isize + j);
+            }
+        }
+        acc as f32
+    };
+    let plane = |ky: &[f32], kx: &[f32]| {
+        let data = (0..h).flat_map(|y| (0..w).map(move |x| (y, x))).map(|(y, x)| correlate(ky, kx, y, x)).collect();
+        to_image(w, h, data)
+    };
+    Hessian { xx: plane(&smooth, &second), xy: plane(&first, &first), yy: plane(&second, &smooth) }
+}
+
+/// Eigenvalues `(λa, λb)` of the symmetric matrix `[[xx, xy], [xy, yy]]` with `|λa| ≤ |λb|`.
+///
+/// Closed form as Kroon's `eig2image`: `μ = (xx + yy ± √((xx − yy)² + 4·xy²)) / 2`; when
+/// `|μ₊| = |μ₋|` it returns `λb = μ₋`, as his sort does.
+#[inline]
+pub fn eigenvalues(xx: f32, xy: f32, yy: f32) -> (f32, f32) {
+    let diff = xx - yy;
+    let root = (diff * diff + 4.0 * xy * xy).sqrt();
+    let plus = 0.5 * (xx + yy + root);
+    let minus = 0.5 * (xx + yy - root);
+    if plus.abs() > minus.abs() { (minus, plus) } else { (plus, minus) }
+}
+
+/// Working memory of the separable Hessian for one image size, reused across scales.
+#[derive(Debug, Clone)]
+pub struct SeparableHessian {
+    width: usize,
+    height: usize,
+    /// Horizontal-pass outputs, row-major `width × (height + 1)`: each row filtered by the
+    /// smoothing, first- and second-derivative kernels. The extra last row stays 0; it stands in
+    /// for rows outside the image under [`Border::Zero`].
+    smooth: Vec<f32>,
+    first: Vec<f32>,
+    second: Vec<f32>,
+}
+
+/// Per-task scratch rows for the vertical pass.
+#[derive(Debug, Clone)]
+pub struct RowScratch {
+    xx: Vec<f32>,
+    xy: Vec<f32>,
+    yy: Vec<f32>,
+    /// For each tap j = 0..=radius, the buffer offsets of source rows y + j and y − j.
+    rows: Vec<(usize, usize)>,
+}
+
+impl RowScratch {
+    /// Scratch for rows of `width` pixels.
+    pub fn new(width: usize) -> Self {
+        RowScratch { xx: vec![0.0; width], xy: vec![0.0; width], yy: vec![0.0; width], rows: Vec::new() }
+    }
+}
+
+impl SeparableHessian {
+    /// Buffers for a `width × height` image (both non-zero).
+    pub fn new(width: usize, height: usize) -> Self {
+        debug_assert!(width > 0 && height > 0);
+        let n = width * (height + 1);
+        SeparableHessian { width, height, smooth: vec![0.0; n], first: vec![0.0; n], second: vec![0.0; n] }
+    }
+
+    /// Runs the horizontal pass of `kernels` over `image` (row-major, `width × height`).
+    pub fn prepare(&mut self, image: &[f32], kernels: &ScaleKernels, execution: Execution) {
+        let w = self.width;
+        assert_eq!(image.len(), w * self.height, "image and buffers disagree in size");
+        let padded_len = w + 2 * kernels.radius;
+        let row_job = |padded: &mut Vec<f32>, (((s, f), d), row): (MutRows3<'_>, &[f32])| {
+            filter_row(row, kernels, padded, s, f, d)
+        };
+        match execution {
+            Execution::Serial => {
+                let mut padded = vec![0.0; padded_len];
+                self.smooth
+                    .chunks_mut(w)
+                    .zip(self.first.chunks_mut(w))
+                    .zip(self.second.chunks_mut(w))
+                    .zip(image.chunks(w))
+                    .for_each(|item| row_job(&mut padded, item));
+            }
+            Execution::Parallel => self
+                .smooth
+                .par_chunks_mut(w)
+                .zip(self.first.par_chunks_mut(w))
+                .zip(self.second.par_chunks_mut(w))
+                .zip(image.par_chunks(w))
+                .with_min_len(ROWS_PER_TASK)
+                .for_each_init(|| vec![0.0; padded_len], row_job),
+        }
+    }
+
+    /// The vertical pass for output row `y`, after [`Self::prepare`] with the same `kernels`.
+    pub fn row<'s>(&self, kernels: &ScaleKernels, y: usize, scratch: &'s mut RowScratch) -> HessianRow<'s> {
+        let (w, h) = (self.width, self.height);
+        let RowScratch { xx, xy, yy, rows } = scratch;
+        let (xx, xy, yy) = (&mut xx[..w], &mut xy[..w], &mut yy[..w]);
+        let start = |offset: isize| source_index(y as isize + offset, h, kernels.border).unwrap_or(h) * w;
+        rows.clear();
+        rows.extend((0..=kernels.radius as isize).map(|j| (start(j), start(-j))));
+        let full = w / BLOCK * BLOCK;
+        for x0 in (0..full).step_by(BLOCK) {
+            self.vertical_block::<BLOCK>(kernels, rows, x0, xx, xy, yy);
+        }
+        for x0 in full..w {
+            self.vertical_block::<1>(kernels, rows, x0, xx, xy, yy);
+        }
+        HessianRow { xx, xy, yy }
+    }
+
+    /// Columns `x0..x0 + N` of output row `y`.
+    #[inline(always)]
+    fn vertical_block<'b, const N: usize>(
+        &'b self,
+        kernels: &ScaleKernels,
+        rows: &[(usize, usize)],
+        x0: usize,
+        xx: &mut [f32],
+        xy: &mut [f32],
+        yy: &mut [f32],
+    ) {
+        let block = |buffer: &'b [f32], row: usize| -> &'b [f32; N] {
+            buffer[row + x0..row + x0 + N].try_into().expect("block of N columns")
+        };
+        let (ks0, kd0) = (kernels.smooth[0], kernels.second[0]);
+        let (s0, d0) = (block(&self.smooth, rows[0].0), block(&self.second, rows[0].0));
+        let mut acc_xx: [f32; N] = std::array::from_fn(|i| ks0 * d0[i]);
+        let mut acc_xy = [0.0f32; N];
+        let mut acc_yy: [f32; N] = std::array::from_fn(|i| kd0 * s0[i]);
+        for (j, &(dn, up)) in rows.iter().enumerate().skip(1) {
+            let (ks, kf, kd) = (kernels.smooth[j], kernels.first[j], kernels.second[j]);
+            let (s_dn, s_up) = (block(&self.smooth, dn), block(&self.smooth, up));
+            let (f_dn, f_up) = (block(&self.first, dn), block(&self.first, up));
+            let (d_dn, d_up) = (block(&self.second, dn), block(&self.second, up));
+            for i in 0..N {
+                acc_xx[i] += ks * (d_dn[i] + d_up[i]);
+                acc_xy[i] += kf * (f_dn[i] - f_up[i]);
+                acc_yy[i] += kd * (s_dn[i] + s_up[i]);
+            }
+        }
+        xx[x0..x0 + N].copy_from_slice(&acc_xx);
+        xy[x0..x0 + N].copy_from_slice(&acc_xy);
+        yy[x0..x0 + N].copy_from_slice(&acc_yy);
+    }
+}
+
+/// Filters one row with the three kernels of `kernels` at once (the horizontal pass).
+fn filter_row(
+    row: &[f32],
+    kernels: &ScaleKernels,
+    padded: &mut [f32],
+    smooth: &mut [f32],
+    first: &mut [f32],
+    second: &mut [f32],
+) {
+    let (w, r) = (row.len(), kernels.radius);
+    padded[r..r + w].copy_from_slice(row);
+    for i in (0..r).chain(r + w..w + 2 * r) {
+        padded[i] = match source_index(i as isize - r as isize, w, kernels.border) {
+            Some(x) => row[x],
+            None => 0.0,
+        };
+    }
+    let full = w / BLOCK * BLOCK;
+    for x0 in (0..full).step_by(BLOCK) {
+        horizontal_block::<BLOCK>(padded, kernels, x0, smooth, first, second);
+    }
+    for x0 in full..w {
+        horizontal_block::<1>(padded, kernels, x0, smooth, first, second);
+    }
+}
+
+/// Columns per register block: a block's accumulators stay in vector registers across the taps.
+const BLOCK: usize = 8;
+
+/// Columns `x0..x0 + N` of the horizontal pass, from the padded row.
+#[inline(always)]
+fn horizontal_block<const N: usize>(
+    padded: &[f32],
+    kernels: &ScaleKernels,
+    x0: usize,
+    smooth: &mut [f32],
+    first: &mut [f32],
+    second: &mut [f32],
+) {
+    let r = kernels.radius;
+    let block = |start: usize| -> &[f32; N] { padded[start..start + N].try_into().expect("block of N columns") };
+    let (ks0, kd0) = (kernels.smooth[0], kernels.second[0]);
+    let centre = block(r + x0);
+    let mut acc_s: [f32; N] = std::array::from_fn(|i| ks0 * centre[i]);
+    let mut acc_f = [0.0f32; N];
+    let mut acc_d: [f32; N] = std::array::from_fn(|i| kd0 * centre[i]);
+    for j in 1..=r {
+        let (ks, kf, kd) = (kernels.smooth[j], kernels.first[j], kernels.second[j]);
+        let (plus, minus) = (block(r + j + x0), block(r - j + x0));
+        for i in 0..N {
+            let (sum, diff) = (plus[i] + minus[i], plus[i] - minus[i]);
+            acc_s[i] += ks * sum;
+            acc_f[i] += kf * diff;
+            acc_d[i] += kd * sum;
+        }
+    }
+    smooth[x0..x0 + N].copy_from_slice(&acc_s);
+    first[x0..x0 + N].copy_from_slice(&acc_f);
+    second[x0..x0 + N].copy_from_slice(&acc_d);
+}
+
+/// The in-image index read for position `i` of an axis of length `n` (> 0), `None` for a zero.
+fn source_index(i: isize, n: usize, border: Border) -> Option<usize> {
+    if (0..n as isize).contains(&i) {
+        return Some(i as usize);
+    }
+    match border {
+        Border::Zero => None,
+        Border::Reflect => {
+            // Period 2n: a b c d | d c b a | a b c d …
+            let m = i.rem_euclid(2 * n as isize) as usize;
+            Some(if m < n { m } else { 2 * n - 1 - m })
+        }
+    }
+}
+
+fn to_image(w: usize, h: usize, data: Vec<f32>) -> GrayF32 {
+    ImageBuffer::from_raw(w as u32, h as u32, data).expect("buffer matches the image size")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use image::Luma;
+
+    fn pseudo_random_image(w: u32, h: u32, seed: u32) -> GrayF32 {
+        let mut state = seed.wrapping_mul(2_654_435_761).wrapping_add(1);
+        GrayF32::from_fn(w, h, |_, _| {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            Luma([(state % 256) as f32])
+        })
+    }
+
+    fn max_abs_diff(a: &GrayF32, b: &GrayF32) -> f32 {
+        a.as_raw().iter().zip(b.as_raw()).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max)
+    }
+
+    fn max_abs(a: &GrayF32) -> f32 {
+        a.as_raw().iter().map(|x| x.abs()).fold(0.0, f32::max)
+    }
+
+    /// f32 rounding bound: a few ulps of the largest input times the kernel's L1 norm.
+    fn assert_close(fast: &Hessian, reference: &Hessian, image: &GrayF32, k: &ScaleKernels, what: &str) {
+        let l1 = |half: &[f32], odd: bool| full_kernel(half, odd).iter().map(|v| v.abs()).sum::<f32>();
+        let (s, f, d) = (l1(&k.smooth, false), l1(&k.first, true), l1(&k.second, false));
+        let scale = 4.0 * f32::EPSILON * max_abs(image);
+        for (fa, r, name, norm) in [
+            (&fast.xx, &reference.xx, "xx", s * d),
+            (&fast.xy, &reference.xy, "xy", f * f),
+            (&fast.yy, &reference.yy, "yy", s * d),
+        ] {
+            let tolerance = scale * norm;
+            let diff = max_abs_diff(fa, r);
+            assert!(diff <= tolerance, "{what} {name}: max |fast − reference| = {diff} > {tolerance}");
+        }
+    }
+
+    #[test]
+    fn fast_path_equals_direct_convolution() {
+        // Sizes include images narrower and shorter than the kernels (repeated reflection).
+        for (w, h) in [(1, 1), (2, 2), (1, 7), (9, 1), (3, 3), (17, 11), (40, 33)] {
+            let image = pseudo_random_image(w, h, w * 31 + h);
+            for sigma in [0.55f32, 1.0, 2.5] {
+                for kernels in [ScaleKernels::kroon(sigma), ScaleKernels::zero_sum(sigma)] {
+                    let fast = hessian(&image, &kernels, Execution::Serial);
+                    let reference = hessian_reference(&image, &kernels);
+                    assert_close(
+                        &fast,
+                        &reference,
+                        &image,
+                        &kernels,
+                        &format!("{w}×{h} σ={sigma} {:?}", kernels.border),
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn parallel_equals_serial() {
+        let image = pseudo_random_image(300, 260, 7);
+        assert!(Execution::for_size(300, 260) == Execution::Parallel);
+        for kernels in [ScaleKernels::kroon(0.55), ScaleKernels::zero_sum(3.0)] {
+            assert_eq!(hessian(&image, &kernels, Execution::Serial), hessian(&image, &kernels, Execution::Parallel));
+        }
+    }
+
+    #[test]
+    fn zero_sum_hessian_of_a_quadratic_is_exact_in_the_interior() {
+        // f = 0.5·a·x² + b·x·y + 0.5·c·y²: Hessian [[a, b], [b, c]], × σ².
+        let (a, b, c, sigma) = (0.3f32, -0.2f32, 0.7f32, 1.5f32);
+        let image = GrayF32::from_fn(41, 41, |x, y| {
+            let (x, y) = (x as f32 - 20.0, y as f32 - 20.0);
+            Luma([0.5 * a * x * x + b * x * y + 0.5 * c * y * y])
+        });
+        let kernels = ScaleKernels::zero_sum(sigma);
+        let hess = hessian(&image, &kernels, Execution::Serial);
+        let s2 = sigma * sigma;
+        for (x, y) in [(20u32, 20u32), (12, 25), (27, 14)] {
+            assert!((hess.xx.get_pixel(x, y)[0] - a * s2).abs() < 1e-3);
+            assert!((hess.xy.get_pixel(x, y)[0] - b * s2).abs() < 1e-3);
+            assert!((hess.yy.get_pixel(x, y)[0] - c * s2).abs() < 1e-3);
+        }
+    }
+
+    #[test]
+    fn eigenvalues_are_sorted_by_magnitude() {
+        assert_eq!(eigenvalues(1.0, 0.0, -3.0), (1.0, -3.0));
+        assert_eq!(eigenvalues(-3.0, 0.0, 1.0), (1.0, -3.0));
+        let (la, lb) = eigenvalues(2.0, 1.0, 2.0);
+        assert!((la - 1.0).abs() < 1e-6 && (lb - 3.0).abs() < 1e-6);
+        // Kroon's tie: |μ₊| = |μ₋| keeps λb = μ₋.
+        assert_eq!(eigenvalues(0.0, 2.0, 0.0), (2.0, -2.0));
+        assert_eq!(eigenvalues(0.0, 0.0, 0.0), (0.0, 0.0));
+    }
+
+    #[test]
+    fn reflect_index_repeats_with_period_2n() {
+        let idx: Vec<_> = (-5..8).map(|i| source_index(i, 3, Border::Reflect).unwrap()).collect();
+        assert_eq!(idx, vec![1, 2, 2, 1, 0, 0, 1, 2, 2, 1, 0, 0, 1]);
+        assert_eq!(source_index(-1, 1, Border::Reflect), Some(0));
+        assert_eq!(source_index(-1, 3, Border::Zero), None);
+        assert_eq!(source_index(3, 3, Border::Zero), None);
+    }
+}

@@ -1,0 +1,167 @@
+//! The analysis JSON (DESIGN.md §4): what the CLI prints and `POST /v1/analyze` answers.
+
+use std::io::Cursor;
+use std::time::Duration;
+
+use base64::Engine;
+use image::RgbImage;
+use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+use serde::Serialize;
+use serde_json::{Map, Value};
+use utoipa::ToSchema;
+
+use crate::params;
+use crate::pipeline::overlay::color_hex;
+use crate::pipeline::{Analysis, Options};
+
+/// The analysis of one photo.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+#[schema(example = json!({
+    "count": 1,
+    "branches": [{"id": 1, "theta_deg": -12.0, "rho_px": 183.0, "start": [120.0, 40.5], "end": [152.3, 190.0],
+                  "length_px": 152.9, "angle_deg": 77.8, "votes": 96, "color": "#e6194b"}],
+    "image": {"width": 384, "height": 512, "orientation_applied": 1},
+    "params": {"preset": "default"},
+    "timings_ms": {"decode": 0.8, "vesselness": 2.4, "threshold": 0.1, "size_filter": 0.2, "hough": 0.6,
+                   "branches": 0.05, "overlay": 1.3, "total": 5.5}
+}))]
+pub struct AnalysisReport {
+    /// Number of branches found (the main stem counts as one).
+    pub count: usize,
+    /// The branches, by votes descending.
+    pub branches: Vec<BranchReport>,
+    /// The uploaded image.
+    pub image: ImageReport,
+    /// The effective parameters.
+    #[schema(value_type = Object)]
+    pub params: Map<String, Value>,
+    /// Time per stage, milliseconds.
+    pub timings_ms: TimingsReport,
+    /// The overlay PNG, base64, unless `overlay=none` (never printed by the CLI).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub overlay_png: Option<String>,
+}
+
+/// One branch. Coordinates are pixels of the uploaded image after EXIF orientation, origin at the
+/// top-left pixel's centre, x right, y down.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct BranchReport {
+    /// 1-based, in `branches` order.
+    pub id: usize,
+    /// Normal angle of the line, degrees in [−90, 90): ρ = x·cosθ + y·sinθ.
+    pub theta_deg: f64,
+    /// Signed distance of the line from the origin, pixels.
+    pub rho_px: f64,
+    /// One end point `[x, y]`.
+    pub start: [f64; 2],
+    /// The other end point `[x, y]`.
+    pub end: [f64; 2],
+    /// Segment length, pixels.
+    pub length_px: f64,
+    /// Direction: 0 = pointing right, 90 = pointing up, in [0, 180).
+    pub angle_deg: f64,
+    /// Mask pixels supporting the branch.
+    pub votes: u32,
+    /// Overlay colour, `#rrggbb`.
+    pub color: String,
+}
+
+/// The uploaded image's size and how it was analysed.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct ImageReport {
+    /// Width after EXIF orientation, pixels.
+    pub width: u32,
+    /// Height after EXIF orientation, pixels.
+    pub height: u32,
+    /// The EXIF orientation applied (1 = none), 1–8.
+    pub orientation_applied: u8,
+    /// Width of the downscaled copy analysed, if any.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub analysed_width: Option<u32>,
+    /// Height of the downscaled copy analysed, if any.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub analysed_height: Option<u32>,
+}
+
+/// Milliseconds per stage.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct TimingsReport {
+    pub decode: f64,
+    pub vesselness: f64,
+    pub threshold: f64,
+    pub size_filter: f64,
+    pub hough: f64,
+    pub branches: f64,
+    pub overlay: f64,
+    /// Includes PNG encoding of the overlay.
+    pub total: f64,
+}
+
+fn ms(d: Duration) -> f64 {
+    (d.as_secs_f64() * 1e6).round() / 1e3
+}
+
+fn round3(v: f64) -> f64 {
+    (v * 1e3).round() / 1e3
+}
+
+/// Encodes an overlay as PNG with fast compression (DESIGN.md §2: size and time matter on tablets).
+pub fn encode_png(image: &RgbImage) -> Vec<u8> {
+    let mut out = Vec::new();
+    let encoder = PngEncoder::new_with_quality(Cursor::new(&mut out), CompressionType::Fast, FilterType::Adaptive);
+    image.write_with_encoder(encoder).expect("PNG encoding into memory cannot fail");
+    out
+}
+
+/// Builds the report. `decode` is the decode time; `orientation` the EXIF value applied;
+/// `overlay_png` the encoded overlay to embed, if any; `total` the whole request's time so far.
+pub fn build_report(
+    analysis: &Analysis,
+    options: &Options,
+    decode: Duration,
+    orientation: u8,
+    overlay_png: Option<&[u8]>,
+    total: Duration,
+) -> AnalysisReport {
+    let branches = analysis
+        .branches
+        .iter()
+        .enumerate()
+        .map(|(k, b)| BranchReport {
+            id: k + 1,
+            theta_deg: round3(b.theta_deg),
+            rho_px: round3(b.rho_px),
+            start: [round3(b.start.x), round3(b.start.y)],
+            end: [round3(b.end.x), round3(b.end.y)],
+            length_px: round3(b.length_px()),
+            angle_deg: round3(b.angle_deg()),
+            votes: b.votes,
+            color: color_hex(k),
+        })
+        .collect();
+    let downscaled = (analysis.analysed_width, analysis.analysed_height) != (analysis.width, analysis.height);
+    let t = &analysis.timings;
+    AnalysisReport {
+        count: analysis.branches.len(),
+        branches,
+        image: ImageReport {
+            width: analysis.width,
+            height: analysis.height,
+            orientation_applied: orientation,
+            analysed_width: downscaled.then_some(analysis.analysed_width),
+            analysed_height: downscaled.then_some(analysis.analysed_height),
+        },
+        params: params::echo(options),
+        timings_ms: TimingsReport {
+            decode: ms(decode),
+            vesselness: ms(t.vesselness),
+            threshold: ms(t.threshold),
+            size_filter: ms(t.size_filter),
+            hough: ms(t.hough),
+            branches: ms(t.branches),
+            overlay: ms(t.overlay),
+            total: ms(total),
+        },
+        overlay_png: overlay_png.map(|png| base64::engine::general_purpose::STANDARD.encode(png)),
+    }
+}

@@ -1,0 +1,136 @@
+//! Building and running the service: [`Application::build`] binds the listener,
+//! [`Application::port`] tells which port it got, [`Application::run_until_stopped`] serves until
+//! SIGTERM or SIGINT; [`run`] takes the listener and the shutdown signal injected.
+//!
+//! Shutdown is graceful: readiness flips to 503 at once, no new connections are accepted,
+//! in-flight requests finish, then `run` returns.
+
+use std::future::Future;
+use std::net::SocketAddr;
+use std::time::Duration;
+
+use tokio::net::TcpListener;
+
+use crate::config::Config;
+use crate::http::{self, state::AppState};
+
+/// A bound, not yet running service.
+#[derive(Debug)]
+pub struct Application {
+    listener: TcpListener,
+    addr: SocketAddr,
+    state: AppState,
+}
+
+impl Application {
+    /// Binds `config.server.addr` (port 0 picks a free port) and starts the CPU pool.
+    pub async fn build(config: Config) -> std::io::Result<Application> {
+        let listener = TcpListener::bind(config.server.addr).await?;
+        let addr = listener.local_addr()?;
+        let state = AppState::new(config)?;
+        Ok(Application { listener, addr, state })
+    }
+
+    /// The bound port.
+    pub fn port(&self) -> u16 {
+        self.addr.port()
+    }
+
+    /// The bound address.
+    pub fn local_addr(&self) -> SocketAddr {
+        self.addr
+    }
+
+    /// The shared state (limits, admission, metrics).
+    pub fn state(&self) -> &AppState {
+        &self.state
+    }
+
+    /// Serves until SIGTERM or SIGINT, then drains.
+    pub async fn run_until_stopped(self) -> std::io::Result<()> {
+        self.run_until(shutdown_signal()).await
+    }
+
+    /// Serves until `shutdown` completes, then drains.
+    pub async fn run_until(self, shutdown: impl Future<Output = ()> + Send + 'static) -> std::io::Result<()> {
+        run(self.listener, self.state, shutdown).await
+    }
+}
+
+/// Serves [`http::app`] on `listener` until `shutdown` completes; then readiness answers 503,
+/// in-flight requests finish and the function returns.
+pub async fn run(
+    listener: TcpListener,
+    state: AppState,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+) -> std::io::Result<()> {
+    let addr = listener.local_addr()?;
+    let config = state.config();
+    tracing::info!(
+        %addr,
+        workers = config.pool.workers,
+        queue = config.pool.queue,
+        max_body_bytes = config.limits.max_body_bytes,
+        max_pixels = config.limits.max_pixels,
+        timeout_ms = config.limits.timeout.as_millis() as u64,
+        "listening"
+    );
+    let upkeep = tokio::spawn({
+        let state = state.clone();
+        async move {
+            let mut tick = tokio::time::interval(Duration::from_secs(5));
+            loop {
+                tick.tick().await;
+                state.metrics().run_upkeep();
+            }
+        }
+    });
+    let draining = state.clone();
+    let result = axum::serve(listener, http::app(state))
+        .with_graceful_shutdown(async move {
+            shutdown.await;
+            draining.start_draining();
+            tracing::info!("shutting down: finishing in-flight requests");
+        })
+        .await;
+    upkeep.abort();
+    tracing::info!("stopped");
+    result
+}
+
+/// Completes on SIGTERM (Kubernetes, `docker stop`) or SIGINT (Ctrl-C).
+pub async fn shutdown_signal() {
+    let interrupt = async {
+        if let Err(e) = tokio::signal::ctrl_c().await {
+            tracing::error!(error = %e, "cannot listen for SIGINT");
+            std::future::pending::<()>().await;
+        }
+    };
+    #[cfg(unix)]
+    let terminate = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut signal) => {
+                signal.recv().await;
+            }
+            Err(e) => {
+                tracing::error!(error = %e, "cannot listen for SIGTERM");
+                std::future::pending::<()>().await;
+            }
+        }
+    };
+    #[cfg(not(unix))]
+    let terminate = std::future::pending::<()>();
+    tokio::select! {
+        () = interrupt => {}
+        () = terminate => {}
+    }
+}
+
+/// Runs the service on a new tokio runtime until stopped: what `plantbranch serve` does.
+pub fn serve(config: Config) -> std::io::Result<()> {
+    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
+    runtime.block_on(async {
+        let app = Application::build(config).await?;
+        app.run_until_stopped().await
+    })
+}

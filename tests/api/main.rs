@@ -1,0 +1,10 @@
+//! Integration tests of the HTTP service: real servers on 127.0.0.1:0, real HTTP requests.
+//!
+//! Counts are never hard-coded: each response is compared with the library's own analysis of the
+//! same file with the same parameters.
+
+mod analyze;
+mod errors;
+mod helpers;
+mod operations;
+mod shutdown;
