@@ -11,3 +11,8 @@ data:
   PLANTBRANCH_QUEUE: "4"
   PLANTBRANCH_TIMEOUT_MS: "30000"
   PLANTBRANCH_LOG_FORMAT: "json"
+  # Comma-separated exact origins (https://dash.example.org) or "*"; empty: no CORS headers.
+  PLANTBRANCH_CORS_ORIGINS: ""
+  # Comma-separated keys; empty: /v1/* is open. Put real keys in a Secret, not here:
+  # env: [{name: PLANTBRANCH_API_KEYS, valueFrom: {secretKeyRef: {name: plantbranch, key: api-keys}}}]
+  PLANTBRANCH_API_KEYS: ""

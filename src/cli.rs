@@ -90,3 +90,46 @@ pub fn write_dump(dir: &Path, stages: &Stages, overlay_png: &[u8]) -> std::io::R
     draw_segments(&stages.filtered, &stages.segments).save(dir.join("lines.png")).map_err(png_err)?;
     fs::write(dir.join("overlay.png"), overlay_png)
 }
+
+/// Arguments of `plantbranch healthcheck`: the container's `HEALTHCHECK` (minimal images have no
+/// curl).
+#[derive(Debug, Clone, Args)]
+pub struct HealthcheckArgs {
+    /// The service's address; an unspecified host (0.0.0.0, [::]) means this machine.
+    #[arg(long, env = "PLANTBRANCH_ADDR", default_value = "127.0.0.1:8080")]
+    pub addr: String,
+    /// Give up after this many milliseconds.
+    #[arg(long, default_value_t = 2000)]
+    pub timeout_ms: u64,
+}
+
+/// `GET /healthz` over plain HTTP/1.1; `Ok` when the service answers 200.
+pub fn run_healthcheck(args: &HealthcheckArgs) -> Result<(), String> {
+    use std::io::{Read, Write};
+    use std::net::{SocketAddr, TcpStream, ToSocketAddrs};
+    use std::time::Duration;
+
+    let mut addr: SocketAddr = args
+        .addr
+        .to_socket_addrs()
+        .map_err(|e| format!("bad address {}: {e}", args.addr))?
+        .next()
+        .ok_or_else(|| format!("bad address {}", args.addr))?;
+    if addr.ip().is_unspecified() {
+        addr.set_ip(if addr.is_ipv4() { [127, 0, 0, 1].into() } else { std::net::Ipv6Addr::LOCALHOST.into() });
+    }
+    let timeout = Duration::from_millis(args.timeout_ms.max(1));
+    let mut stream =
+        TcpStream::connect_timeout(&addr, timeout).map_err(|e| format!("cannot connect to {addr}: {e}"))?;
+    stream
+        .set_read_timeout(Some(timeout))
+        .and_then(|()| stream.set_write_timeout(Some(timeout)))
+        .map_err(|e| e.to_string())?;
+    let request = format!("GET /healthz HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n");
+    stream.write_all(request.as_bytes()).map_err(|e| format!("cannot send to {addr}: {e}"))?;
+    let mut head = [0u8; 64];
+    let n = stream.read(&mut head).map_err(|e| format!("no answer from {addr}: {e}"))?;
+    let status_line = String::from_utf8_lossy(&head[..n]);
+    let status = status_line.split_whitespace().nth(1).unwrap_or("?");
+    if status == "200" { Ok(()) } else { Err(format!("{addr}/healthz answered {status}")) }
+}

@@ -2,8 +2,9 @@
 //! environment variable (DESIGN.md §2 limits).
 //!
 //! [`ServeArgs`] is what the command line says; [`Config`] is the resolved settings, grouped by
-//! concern so later groups (CORS origins, API keys) slot in beside the others.
+//! concern (server, limits, pool, log, CORS, API keys).
 
+use std::fmt;
 use std::net::SocketAddr;
 use std::num::NonZeroUsize;
 use std::time::Duration;
@@ -35,6 +36,103 @@ pub struct ServeArgs {
     /// Log line format: `text` for people, `json` for log collectors. Filter with `RUST_LOG`.
     #[arg(long, env = "PLANTBRANCH_LOG_FORMAT", value_enum, default_value_t = LogFormat::Text)]
     pub log_format: LogFormat,
+    /// Browser origins allowed to call the API from other sites (CORS): comma-separated exact
+    /// origins such as `https://dash.example.org`, or `*` for any. Empty (the default): no CORS headers.
+    #[arg(long, env = "PLANTBRANCH_CORS_ORIGINS", default_value = "", hide_default_value = true,
+          value_parser = parse_cors_origins)]
+    pub cors_origins: CorsOrigins,
+    /// API keys, comma-separated: when set, `/v1/*` requires `Authorization: Bearer <key>` (else 401).
+    /// Empty (the default): the API is open. Health, metrics, docs and the page are always open.
+    #[arg(long, env = "PLANTBRANCH_API_KEYS", default_value = "", hide_default_value = true,
+          hide_env_values = true, value_parser = parse_api_keys)]
+    pub api_keys: ApiKeys,
+}
+
+/// Which browser origins may call the API (CORS).
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub enum CorsOrigins {
+    /// No CORS headers at all: only same-origin pages (such as `GET /`) can read answers.
+    #[default]
+    Disabled,
+    /// Any origin (`Access-Control-Allow-Origin: *`).
+    Any,
+    /// These exact origins (`scheme://host[:port]`, no path).
+    List(Vec<String>),
+}
+
+/// Parses `--cors-origins`: empty, `*`, or comma-separated `scheme://host[:port]` origins.
+pub fn parse_cors_origins(text: &str) -> Result<CorsOrigins, String> {
+    let items: Vec<&str> = text.split(',').map(str::trim).filter(|s| !s.is_empty()).collect();
+    if items.is_empty() {
+        return Ok(CorsOrigins::Disabled);
+    }
+    if items == ["*"] {
+        return Ok(CorsOrigins::Any);
+    }
+    let mut origins = Vec::with_capacity(items.len());
+    for item in items {
+        let rest = item.strip_prefix("https://").or_else(|| item.strip_prefix("http://"));
+        let valid = rest.is_some_and(|host| {
+            !host.is_empty() && host.bytes().all(|b| b.is_ascii_alphanumeric() || b"-.:[]".contains(&b))
+        });
+        if !valid {
+            return Err(format!(
+                "`{item}` is not an origin: expected `*` or `http(s)://host[:port]` without a path, comma-separated"
+            ));
+        }
+        origins.push(item.to_string());
+    }
+    Ok(CorsOrigins::List(origins))
+}
+
+/// The accepted API keys; empty means the API is open. `Debug` never shows the keys.
+#[derive(Clone, Default, PartialEq, Eq)]
+pub struct ApiKeys(Vec<String>);
+
+impl ApiKeys {
+    /// Keys from a list; blank entries are dropped.
+    pub fn new<S: Into<String>>(keys: impl IntoIterator<Item = S>) -> ApiKeys {
+        ApiKeys(keys.into_iter().map(Into::into).filter(|k: &String| !k.trim().is_empty()).collect())
+    }
+
+    /// Whether keys are required.
+    pub fn is_enabled(&self) -> bool {
+        !self.0.is_empty()
+    }
+
+    /// Whether `candidate` is one of the keys. Every key is compared in full, in time that depends
+    /// only on the lengths, so the answer's timing does not tell how much of a guess was right.
+    pub fn accepts(&self, candidate: &str) -> bool {
+        let mut found = false;
+        for key in &self.0 {
+            found |= constant_time_eq(key.as_bytes(), candidate.as_bytes());
+        }
+        found
+    }
+}
+
+impl fmt::Debug for ApiKeys {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "ApiKeys({} redacted)", self.0.len())
+    }
+}
+
+/// `a == b` without an early exit on the first differing byte.
+fn constant_time_eq(a: &[u8], b: &[u8]) -> bool {
+    let mut diff = u8::from(a.len() != b.len());
+    for i in 0..a.len().max(b.len()) {
+        let x = a.get(i).copied().unwrap_or(0);
+        let y = b.get(i).copied().unwrap_or(0);
+        diff |= std::hint::black_box(x ^ y);
+    }
+    diff == 0
+}
+
+/// Parses `--api-keys`: comma-separated keys (surrounding spaces dropped); empty means open.
+///
+/// Never fails: clap would print the rejected value, and a key must not appear in any message.
+pub fn parse_api_keys(text: &str) -> Result<ApiKeys, std::convert::Infallible> {
+    Ok(ApiKeys::new(text.split(',').map(str::trim)))
 }
 
 /// How log lines are written.
@@ -57,6 +155,10 @@ pub struct Config {
     pub pool: PoolConfig,
     /// Logging.
     pub log: LogConfig,
+    /// Browser origins allowed to call the API.
+    pub cors: CorsOrigins,
+    /// API keys required on `/v1/*` (empty: open).
+    pub api_keys: ApiKeys,
 }
 
 /// Where to listen.
@@ -109,6 +211,8 @@ impl From<ServeArgs> for Config {
             },
             pool: PoolConfig { workers, queue },
             log: LogConfig { format: args.log_format },
+            cors: args.cors_origins,
+            api_keys: args.api_keys,
         }
     }
 }
@@ -124,6 +228,8 @@ impl Default for Config {
             queue: None,
             timeout_ms: 30_000,
             log_format: LogFormat::Text,
+            cors_origins: CorsOrigins::Disabled,
+            api_keys: ApiKeys::default(),
         })
     }
 }
@@ -175,5 +281,36 @@ mod tests {
         assert_eq!(c.limits.timeout, Duration::from_millis(5));
         assert_eq!(c.log.format, LogFormat::Json);
         assert!(Probe::try_parse_from(["plantbranch", "--workers", "0"]).is_err());
+    }
+
+    #[test]
+    fn cors_origins_parse() {
+        assert_eq!(parse_cors_origins(""), Ok(CorsOrigins::Disabled));
+        assert_eq!(parse_cors_origins(" , "), Ok(CorsOrigins::Disabled));
+        assert_eq!(parse_cors_origins("*"), Ok(CorsOrigins::Any));
+        assert_eq!(
+            parse_cors_origins("https://a.example, http://localhost:3000"),
+            Ok(CorsOrigins::List(vec!["https://a.example".into(), "http://localhost:3000".into()]))
+        );
+        for bad in ["a.example", "https://a.example/", "https://a.example/path", "*,https://a.example", "ftp://x"] {
+            assert!(parse_cors_origins(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn api_keys_parse_compare_and_stay_secret() {
+        let keys = parse_api_keys(" k1 ,k2,, ").unwrap();
+        assert!(keys.is_enabled());
+        assert!(keys.accepts("k1") && keys.accepts("k2"));
+        for wrong in ["", "k", "k1 ", "k3", "k1k2"] {
+            assert!(!keys.accepts(wrong), "{wrong:?}");
+        }
+        assert_eq!(format!("{keys:?}"), "ApiKeys(2 redacted)");
+        assert!(!format!("{:?}", Config { api_keys: keys, ..Config::default() }).contains("k1"));
+        assert!(!parse_api_keys("").unwrap().is_enabled());
+        let args = Probe::parse_from(["plantbranch", "--api-keys", "a,b", "--cors-origins", "*"]);
+        let c = Config::from(args.serve);
+        assert!(c.api_keys.accepts("b"));
+        assert_eq!(c.cors, CorsOrigins::Any);
     }
 }

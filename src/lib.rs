@@ -10,6 +10,7 @@
 //! - [`params`]: the parameter keys shared by the CLI, the query string and the `params` JSON.
 //! - [`report`]: the analysis JSON.
 //! - [`cli`]: `plantbranch analyze`.
+//! - [`eval`]: the evaluation harness: synthetic plant scenes with exact ground truth and a scorer.
 //! - [`npy`]: numpy `.npy` reading and writing for stage dumps and reference arrays.
 //! - [`config`]: `plantbranch serve` flags and environment variables, resolved into settings.
 //! - [`http`]: the HTTP service — router, layers, problem+json errors, DTOs, OpenAPI, handlers.
@@ -18,6 +19,7 @@
 
 pub mod cli;
 pub mod config;
+pub mod eval;
 pub mod http;
 pub mod npy;
 pub mod params;

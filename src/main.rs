@@ -3,7 +3,7 @@
 use std::process::ExitCode;
 
 use clap::{Args, FromArgMatches, Parser, Subcommand};
-use plantbranch::cli::{AnalyzeArgs, run_analyze};
+use plantbranch::cli::{AnalyzeArgs, HealthcheckArgs, run_analyze, run_healthcheck};
 use plantbranch::config::{Config, ServeArgs};
 use plantbranch::{startup, telemetry};
 
@@ -20,18 +20,15 @@ enum Command {
     Serve(ServeArgs),
     /// Analyse one photo and print the analysis JSON on stdout.
     Analyze(AnalyzeArgs),
+    /// Exit 0 when the service on this machine answers `GET /healthz` with 200 (for `HEALTHCHECK`).
+    Healthcheck(HealthcheckArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Some(Command::Analyze(args)) => match run_analyze(&args) {
-            Ok(()) => ExitCode::SUCCESS,
-            Err(message) => {
-                eprintln!("plantbranch: {message}");
-                ExitCode::FAILURE
-            }
-        },
+        Some(Command::Analyze(args)) => report(run_analyze(&args)),
+        Some(Command::Healthcheck(args)) => report(run_healthcheck(&args)),
         Some(Command::Serve(args)) => serve(args),
         None => {
             // No subcommand: `serve` with its defaults and the PLANTBRANCH_* environment.
@@ -45,14 +42,19 @@ fn main() -> ExitCode {
     }
 }
 
-fn serve(args: ServeArgs) -> ExitCode {
-    let config = Config::from(args);
-    telemetry::init_tracing(config.log.format);
-    match startup::serve(config) {
+/// Exit status for a command's result; the error is one line on stderr.
+fn report(result: Result<(), String>) -> ExitCode {
+    match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("plantbranch: {e}");
+        Err(message) => {
+            eprintln!("plantbranch: {message}");
             ExitCode::FAILURE
         }
     }
+}
+
+fn serve(args: ServeArgs) -> ExitCode {
+    let config = Config::from(args);
+    telemetry::init_tracing(config.log.format);
+    report(startup::serve(config).map_err(|e| e.to_string()))
 }

@@ -12,7 +12,7 @@ use crate::pipeline::vesselness::StructureConstant;
 use crate::pipeline::{MAX_SIGMAS, Options, OverlayMode, PipelineError, Preset};
 
 /// Every accepted key, in the order [`echo`] lists them.
-pub const KEYS: [&str; 19] = [
+pub const KEYS: [&str; 22] = [
     "preset",
     "sigmas",
     "beta",
@@ -29,6 +29,9 @@ pub const KEYS: [&str; 19] = [
     "merge_angle_deg",
     "merge_rho_px",
     "outlier_px",
+    "min_coverage",
+    "collinear_px",
+    "min_plant_colour",
     "max_side_px",
     "overlay",
     "overlay_max_side_px",
@@ -178,6 +181,9 @@ fn apply(o: &mut Options, key: &str, v: &RawValue) -> Result<(), PipelineError> 
         "merge_angle_deg" => o.branches.merge_angle_deg = number(key, v, NON_NEG)?,
         "merge_rho_px" => o.branches.merge_rho_px = number(key, v, NON_NEG)?,
         "outlier_px" => o.branches.outlier_px = number(key, v, NON_NEG)?,
+        "min_coverage" => o.branches.min_coverage = number(key, v, "a number in [0, 1]")?,
+        "collinear_px" => o.branches.collinear_px = number(key, v, NON_NEG)?,
+        "min_plant_colour" => o.colour.min_plant_fraction = number(key, v, "a number in [0, 1]")?,
         "max_side_px" => {
             o.max_side_px = integer(key, v, 0, u64::from(u32::MAX), "0 (never downscale) or an integer ≥ 64")? as u32
         }
@@ -226,6 +232,9 @@ pub fn echo(o: &Options) -> Map<String, Value> {
     m.insert("merge_angle_deg".into(), json!(o.branches.merge_angle_deg));
     m.insert("merge_rho_px".into(), json!(o.branches.merge_rho_px));
     m.insert("outlier_px".into(), json!(o.branches.outlier_px));
+    m.insert("min_coverage".into(), json!(o.branches.min_coverage));
+    m.insert("collinear_px".into(), json!(o.branches.collinear_px));
+    m.insert("min_plant_colour".into(), json!(o.colour.min_plant_fraction));
     m.insert("max_side_px".into(), json!(o.max_side_px));
     m.insert(
         "overlay".into(),

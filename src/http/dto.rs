@@ -137,6 +137,18 @@ pub struct AnalyzeParams {
     /// Points farther than this from a branch's fitted line are dropped, pixels ≥ 0.
     #[schema(nullable = false, minimum = 0)]
     outlier_px: Option<f64>,
+    /// A branch is kept only if its pixels cover at least this share of its length, in [0, 1]
+    /// (0 keeps every branch).
+    #[schema(nullable = false, minimum = 0, maximum = 1)]
+    min_coverage: Option<f64>,
+    /// Fitted branches in about the same direction join when one's end points lie within this
+    /// distance of the other's line, pixels ≥ 0 (0 = off).
+    #[schema(nullable = false, minimum = 0)]
+    collinear_px: Option<f64>,
+    /// A branch is kept only if at least this share of its length is plant-coloured (green to
+    /// brown), in [0, 1] (0 keeps every branch).
+    #[schema(nullable = false, minimum = 0, maximum = 1)]
+    min_plant_colour: Option<f64>,
     /// Analyse a copy whose longest side is at most this; 0 = never downscale, else ≥ 64.
     #[schema(nullable = false, minimum = 0)]
     max_side_px: Option<u32>,
@@ -190,6 +202,12 @@ pub struct AnalyzeQuery {
     merge_rho_px: Option<f64>,
     /// Outlier distance from a branch's line, pixels ≥ 0.
     outlier_px: Option<f64>,
+    /// Least share of a branch's length its pixels cover, in [0, 1].
+    min_coverage: Option<f64>,
+    /// Collinear join distance, pixels ≥ 0 (0 = off).
+    collinear_px: Option<f64>,
+    /// Least plant-coloured share of a branch's length, in [0, 1].
+    min_plant_colour: Option<f64>,
     /// Analysis size: 0 = never downscale, else ≥ 64.
     max_side_px: Option<u32>,
     /// `inline` or `none`.

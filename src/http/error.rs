@@ -43,6 +43,8 @@ pub enum ApiError {
     InvalidParameter(String),
     /// The request is malformed otherwise (multipart framing, too many parts, an unknown part).
     InvalidRequest(String),
+    /// API keys are configured and the request has no valid `Authorization: Bearer <key>`.
+    Unauthorized(String),
     /// The body exceeds the limit, bytes.
     BodyTooLarge {
         /// The limit, bytes.
@@ -78,6 +80,7 @@ impl ApiError {
     pub fn status_code(&self) -> StatusCode {
         match self {
             ApiError::InvalidParameter(_) | ApiError::InvalidRequest(_) => StatusCode::BAD_REQUEST,
+            ApiError::Unauthorized(_) => StatusCode::UNAUTHORIZED,
             ApiError::BodyTooLarge { .. } => StatusCode::PAYLOAD_TOO_LARGE,
             ApiError::UnsupportedMediaType(_) => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             ApiError::NotAcceptable(_) => StatusCode::NOT_ACCEPTABLE,
@@ -95,6 +98,7 @@ impl ApiError {
         match self {
             ApiError::InvalidParameter(_) => ("invalid-parameter", "Invalid parameter"),
             ApiError::InvalidRequest(_) => ("invalid-request", "Invalid request"),
+            ApiError::Unauthorized(_) => ("unauthorized", "Unauthorized"),
             ApiError::BodyTooLarge { .. } => ("body-too-large", "Request body too large"),
             ApiError::UnsupportedMediaType(_) => ("unsupported-media-type", "Unsupported media type"),
             ApiError::NotAcceptable(_) => ("not-acceptable", "Not acceptable"),
@@ -113,6 +117,7 @@ impl ApiError {
         match self {
             ApiError::InvalidParameter(d)
             | ApiError::InvalidRequest(d)
+            | ApiError::Unauthorized(d)
             | ApiError::UnsupportedMediaType(d)
             | ApiError::NotAcceptable(d)
             | ApiError::ImageTooLarge(d)
@@ -144,6 +149,7 @@ impl ApiError {
     /// `body_limit` is the configured body limit, bytes.
     pub fn from_status(status: StatusCode, detail: String, body_limit: usize) -> ApiError {
         match status {
+            StatusCode::UNAUTHORIZED => ApiError::Unauthorized(detail),
             StatusCode::PAYLOAD_TOO_LARGE => ApiError::BodyTooLarge { limit: body_limit },
             StatusCode::UNSUPPORTED_MEDIA_TYPE => ApiError::UnsupportedMediaType(detail),
             StatusCode::NOT_FOUND => ApiError::NotFound(detail),
@@ -179,8 +185,15 @@ impl IntoResponse for ApiError {
         let problem = self.problem();
         let body = serde_json::to_vec(&problem).expect("a problem always serialises");
         let mut response = (self.status_code(), [(header::CONTENT_TYPE, PROBLEM_JSON)], body).into_response();
-        if let ApiError::Overloaded { retry_after_s } = self {
-            response.headers_mut().insert(header::RETRY_AFTER, HeaderValue::from(retry_after_s));
+        match self {
+            ApiError::Overloaded { retry_after_s } => {
+                response.headers_mut().insert(header::RETRY_AFTER, HeaderValue::from(retry_after_s));
+            }
+            // RFC 6750 §3: the scheme a client must use.
+            ApiError::Unauthorized(_) => {
+                response.headers_mut().insert(header::WWW_AUTHENTICATE, HeaderValue::from_static("Bearer"));
+            }
+            _ => {}
         }
         response
     }

@@ -1,9 +1,12 @@
 //! The HTTP service (DESIGN.md §2): the router and the tower layer stack, in one place.
 //!
 //! Layers, outermost first: request id (`X-Request-Id`, set and propagated) → request log and
-//! metrics → problem+json for every error answer that is not one yet (framework rejections, 404,
-//! 405) → panic catcher (a 500 problem; the process lives on) → the body limit.
+//! metrics → CORS (only when `--cors-origins` is set; it answers preflights itself) →
+//! problem+json for every error answer that is not one yet (framework rejections, 404, 405) →
+//! API keys on `/v1/*` (only when `--api-keys` is set) → panic catcher (a 500 problem; the process
+//! lives on) → the body limit.
 
+pub mod auth;
 pub mod dto;
 pub mod error;
 pub mod extractors;
@@ -19,16 +22,18 @@ use std::time::Instant;
 use axum::Router;
 use axum::body::Body;
 use axum::extract::{DefaultBodyLimit, MatchedPath, Request, State};
-use axum::http::{HeaderValue, StatusCode, header};
+use axum::http::{HeaderName, HeaderValue, Method, StatusCode, header};
 use axum::middleware::{self, Next};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use tower::ServiceBuilder;
 use tower_http::catch_panic::CatchPanicLayer;
+use tower_http::cors::{AllowOrigin, CorsLayer};
 use tower_http::request_id::{MakeRequestId, PropagateRequestIdLayer, RequestId, SetRequestIdLayer};
 
+use crate::config::CorsOrigins;
 use error::{ApiError, PROBLEM_JSON};
-use routes::analyze::BranchCount;
+use routes::analyze::{BRANCH_COUNT_HEADER, BranchCount};
 use routes::{analyze, docs, health, metrics, page};
 use state::{AppState, panic_message};
 
@@ -52,18 +57,52 @@ pub fn app(state: AppState) -> Router {
 /// Adds the 404 fallback and the layer stack to `router`, then the state.
 pub fn with_layers(router: Router<AppState>, state: AppState) -> Router {
     let body_limit = state.config().limits.max_body_bytes;
+    let router = router.fallback(not_found).layer(
+        ServiceBuilder::new()
+            .layer(middleware::from_fn_with_state(state.clone(), problem_for_every_error))
+            .layer(middleware::from_fn_with_state(state.clone(), auth::require_api_key))
+            .layer(CatchPanicLayer::custom(panic_response))
+            .layer(DefaultBodyLimit::max(body_limit)),
+    );
+    // A later `layer` wraps the earlier ones: CORS sits outside the error mapping and the key check.
+    let router = match cors_layer(&state.config().cors) {
+        Some(cors) => router.layer(cors),
+        None => router,
+    };
     router
-        .fallback(not_found)
         .layer(
             ServiceBuilder::new()
                 .layer(SetRequestIdLayer::x_request_id(RequestIds::default()))
                 .layer(PropagateRequestIdLayer::x_request_id())
-                .layer(middleware::from_fn_with_state(state.clone(), track))
-                .layer(middleware::from_fn_with_state(state.clone(), problem_for_every_error))
-                .layer(CatchPanicLayer::custom(panic_response))
-                .layer(DefaultBodyLimit::max(body_limit)),
+                .layer(middleware::from_fn_with_state(state.clone(), track)),
         )
         .with_state(state)
+}
+
+/// The CORS layer for `origins`, `None` when CORS is off (then no CORS header is ever sent).
+///
+/// Browsers may send `GET`, `POST` and `OPTIONS` with `Content-Type`, `Authorization` and `Accept`,
+/// and may read the count, request id and retry hint headers. No cookies are used, so credentials
+/// stay disallowed (which also makes `*` valid).
+pub fn cors_layer(origins: &CorsOrigins) -> Option<CorsLayer> {
+    let allow_origin = match origins {
+        CorsOrigins::Disabled => return None,
+        CorsOrigins::Any => AllowOrigin::any(),
+        CorsOrigins::List(list) => {
+            AllowOrigin::list(list.iter().map(|o| HeaderValue::from_str(o).expect("origins are validated when parsed")))
+        }
+    };
+    Some(
+        CorsLayer::new()
+            .allow_origin(allow_origin)
+            .allow_methods([Method::GET, Method::POST, Method::OPTIONS])
+            .allow_headers([header::CONTENT_TYPE, header::AUTHORIZATION, header::ACCEPT])
+            .expose_headers([
+                HeaderName::from_static(BRANCH_COUNT_HEADER),
+                HeaderName::from_static("x-request-id"),
+                header::RETRY_AFTER,
+            ]),
+    )
 }
 
 /// Request ids: a per-process counter, `X-Request-Id` unless the client sent one.

@@ -4,7 +4,8 @@
 
 use std::sync::OnceLock;
 
-use utoipa::OpenApi;
+use utoipa::openapi::security::{HttpAuthScheme, HttpBuilder, SecurityScheme};
+use utoipa::{Modify, OpenApi};
 
 use super::dto::{AnalyzeForm, AnalyzeParams, KeywordOrNumber};
 use super::error::Problem;
@@ -17,8 +18,10 @@ use crate::report::{AnalysisReport, BranchReport, ImageReport, TimingsReport};
     info(
         title = "plantbranch",
         description = "Finds, counts and draws the branches of a plant in a photo (Frangi vesselness + Hough lines). \
-Errors are `application/problem+json` (RFC 9457) with a stable `type` per cause under `https://plantbranch.dev/problems/`."
+Errors are `application/problem+json` (RFC 9457) with a stable `type` per cause under `https://plantbranch.dev/problems/`. \
+When the service runs with API keys (`--api-keys`), `/v1/*` needs `Authorization: Bearer <key>`; everything else stays open."
     ),
+    modifiers(&BearerScheme),
     paths(
         analyze::analyze,
         health::healthz,
@@ -47,6 +50,26 @@ Errors are `application/problem+json` (RFC 9457) with a stable `type` per cause 
     )
 )]
 pub struct ApiDoc;
+
+/// Declares the `bearer` security scheme that `/v1/*` operations name.
+struct BearerScheme;
+
+impl Modify for BearerScheme {
+    fn modify(&self, openapi: &mut utoipa::openapi::OpenApi) {
+        let components = openapi.components.get_or_insert_with(Default::default);
+        components.add_security_scheme(
+            "bearer",
+            SecurityScheme::Http(
+                HttpBuilder::new()
+                    .scheme(HttpAuthScheme::Bearer)
+                    .description(Some(
+                        "One of the service's API keys (`--api-keys`); required only when keys are configured",
+                    ))
+                    .build(),
+            ),
+        );
+    }
+}
 
 /// The document as pretty-printed JSON with a final newline, byte for byte what
 /// `GET /openapi.json` serves and `openapi/openapi.json` holds.

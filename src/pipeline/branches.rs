@@ -16,6 +16,15 @@ pub struct BranchOptions {
     pub merge_rho_px: f64,
     /// Points farther than this (pixels) from the branch's first fitted line are dropped.
     pub outlier_px: f64,
+    /// A branch is kept only if its inlier pixels cover at least this share (in `[0, 1]`) of its
+    /// length, counted in 1-pixel steps along the fitted line; 0 keeps every branch (the paper).
+    /// A line that only grazes pixels of several different branches covers little of its length.
+    pub min_coverage: f64,
+    /// After fitting, two branches join when their directions differ by at most `merge_angle_deg`,
+    /// both end points of one lie within this distance (pixels) of the other's line, and they
+    /// overlap or nearly touch along it; 0 switches this off (the paper groups by (θ, ρ) only).
+    /// (θ, ρ) bins miss collinear pieces far from the origin, where a small tilt moves ρ a lot.
+    pub collinear_px: f64,
 }
 
 /// One branch: a straight woody segment of the plant. Coordinates per `definitions.rs`.
@@ -99,10 +108,60 @@ pub fn cluster_lines(segments: &[HoughSegment], options: &BranchOptions) -> Vec<
             None => groups.push((line, seg.pixels.clone())),
         }
     }
-    let mut branches: Vec<Branch> =
-        groups.into_iter().filter_map(|(_, px)| fit_branch(px, options.outlier_px)).collect();
+    let mut branches: Vec<Branch> = groups
+        .into_iter()
+        .filter_map(|(_, px)| fit_branch(px, options.outlier_px))
+        .filter(|(_, coverage)| *coverage >= options.min_coverage)
+        .map(|(branch, _)| branch)
+        .collect();
     branches.sort_by_key(|b| std::cmp::Reverse(b.votes));
+    if options.collinear_px > 0.0 {
+        merge_collinear(&mut branches, options);
+    }
     branches
+}
+
+/// Undirected angle between two segments' directions, degrees in `[0, 90]`.
+fn angle_between(a: &Branch, b: &Branch) -> f64 {
+    let d = (a.angle_deg() - b.angle_deg()).abs();
+    d.min(180.0 - d)
+}
+
+/// Joins collinear branches (see [`BranchOptions::collinear_px`]) into the stronger one, whose line
+/// is extended to cover the other; votes add up. Order by votes is kept.
+fn merge_collinear(branches: &mut Vec<Branch>, options: &BranchOptions) {
+    'restart: loop {
+        for i in 0..branches.len() {
+            for j in i + 1..branches.len() {
+                let (a, b) = (&branches[i], &branches[j]);
+                if angle_between(a, b) > options.merge_angle_deg {
+                    continue;
+                }
+                let len = a.length_px().max(1e-9);
+                let dir = ((a.end.x - a.start.x) / len, (a.end.y - a.start.y) / len);
+                let along = |p: Point| (p.x - a.start.x) * dir.0 + (p.y - a.start.y) * dir.1;
+                let off = |p: Point| ((p.x - a.start.x) * dir.1 - (p.y - a.start.y) * dir.0).abs();
+                if off(b.start) > options.collinear_px || off(b.end) > options.collinear_px {
+                    continue;
+                }
+                let (t0, t1) = (along(b.start).min(along(b.end)), along(b.start).max(along(b.end)));
+                // Overlapping, or a gap no longer than the branch's own width tolerance.
+                if t0 > len + options.collinear_px || t1 < -options.collinear_px {
+                    continue;
+                }
+                let (lo, hi) = (t0.min(0.0), t1.max(len));
+                let at = |t: f64| Point::new(a.start.x + dir.0 * t, a.start.y + dir.1 * t);
+                let (start, end) = (at(lo), at(hi));
+                let (theta_deg, rho_px) = normal_form(start, end).unwrap_or((a.theta_deg, a.rho_px));
+                let votes = a.votes + b.votes;
+                branches[i] = Branch { theta_deg, rho_px, start, end, votes };
+                branches.remove(j);
+                branches.sort_by_key(|b| std::cmp::Reverse(b.votes));
+                continue 'restart;
+            }
+        }
+        break;
+    }
 }
 
 /// Total least-squares line through `points`: centroid and unit direction.
@@ -121,8 +180,9 @@ fn principal_axis(points: &[Point]) -> (Point, (f64, f64)) {
     (Point::new(cx, cy), (angle.cos(), angle.sin()))
 }
 
-/// Fits one segment to a group's pixels (in houghlines order); `None` if fewer than two remain.
-fn fit_branch(mut pixels: Vec<[u32; 2]>, outlier_px: f64) -> Option<Branch> {
+/// Fits one segment to a group's pixels (in houghlines order) and measures the share of its length
+/// the inliers cover; `None` if fewer than two remain.
+fn fit_branch(mut pixels: Vec<[u32; 2]>, outlier_px: f64) -> Option<(Branch, f64)> {
     // The first pixel in houghlines order decides which end is `start`.
     let first = *pixels.first()?;
     pixels.sort_unstable();
@@ -149,7 +209,13 @@ fn fit_branch(mut pixels: Vec<[u32; 2]>, outlier_px: f64) -> Option<Branch> {
         (at(t_max), at(t_min))
     };
     let (theta_deg, rho_px) = normal_form(start, end)?;
-    Some(Branch { theta_deg, rho_px, start, end, votes: inliers.len() as u32 })
+    let steps = (t_max - t_min).floor() as usize + 1;
+    let mut covered = vec![false; steps];
+    for p in &inliers {
+        covered[((t(p) - t_min).floor() as usize).min(steps - 1)] = true;
+    }
+    let coverage = covered.iter().filter(|&&c| c).count() as f64 / steps as f64;
+    Some((Branch { theta_deg, rho_px, start, end, votes: inliers.len() as u32 }, coverage))
 }
 
 #[cfg(test)]
@@ -167,7 +233,13 @@ mod tests {
         }
     }
 
-    const OPTS: BranchOptions = BranchOptions { merge_angle_deg: 5.0, merge_rho_px: 15.0, outlier_px: 5.0 };
+    const OPTS: BranchOptions = BranchOptions {
+        merge_angle_deg: 5.0,
+        merge_rho_px: 15.0,
+        outlier_px: 5.0,
+        min_coverage: 0.0,
+        collinear_px: 0.0,
+    };
 
     #[test]
     fn normal_form_is_in_range_and_wraps() {
@@ -197,6 +269,36 @@ mod tests {
         // A near-horizontal line reported at θ = 89° and at θ = −89° with ρ negated.
         assert!(close((89.0, 40.0), (-89.0, -41.0), &OPTS));
         assert!(!close((89.0, 40.0), (-89.0, 41.0), &OPTS));
+    }
+
+    #[test]
+    fn sparse_lines_fail_the_coverage_test() {
+        // Pixels on every fourth column only: 25% coverage.
+        let sparse: Vec<[u32; 2]> = (0..25).map(|k| [4 * k, 30]).collect();
+        let dense: Vec<[u32; 2]> = (0..97).map(|x| [x, 60]).collect();
+        let segs = vec![segment(-90.0, -30.0, sparse), segment(-90.0, -60.0, dense)];
+        assert_eq!(cluster_lines(&segs, &OPTS).len(), 2);
+        let strict = BranchOptions { min_coverage: 0.5, ..OPTS };
+        let kept = cluster_lines(&segs, &strict);
+        assert_eq!(kept.len(), 1);
+        assert!((kept[0].start.y - 60.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn collinear_pieces_far_from_the_origin_join() {
+        // Two pieces of one tilted branch whose (θ, ρ) differ by 3° and 16 px.
+        let a: Vec<[u32; 2]> = (0..60).map(|k| [300 + k, 300 + k]).collect();
+        let b: Vec<[u32; 2]> = (0..40).map(|k| [362 + k, 361 + (k * 19) / 20]).collect();
+        let segs = vec![segment(-45.0, 0.0, a), segment(-42.0, 16.0, b)];
+        assert_eq!(cluster_lines(&segs, &OPTS).len(), 2);
+        let joined = cluster_lines(&segs, &BranchOptions { collinear_px: 4.0, ..OPTS });
+        assert_eq!(joined.len(), 1, "{joined:?}");
+        assert_eq!(joined[0].votes, 100);
+        assert!(joined[0].length_px() > 140.0, "{joined:?}");
+        // A parallel branch 20 px away stays apart.
+        let c: Vec<[u32; 2]> = (0..60).map(|k| [300 + k, 320 + k]).collect();
+        let segs = vec![segment(-45.0, 0.0, (0..60).map(|k| [300 + k, 300 + k]).collect()), segment(-45.0, -14.0, c)];
+        assert_eq!(cluster_lines(&segs, &BranchOptions { collinear_px: 4.0, merge_rho_px: 5.0, ..OPTS }).len(), 2);
     }
 
     #[test]

@@ -6,6 +6,7 @@
 //! std, `image`, `imageproc` (drawing), `rayon` and `thiserror` only — nothing of HTTP or JSON.
 
 pub mod branches;
+pub mod colour;
 pub mod components;
 pub mod decode;
 pub mod definitions;
@@ -23,6 +24,7 @@ use image::RgbImage;
 use image::imageops::{self, FilterType};
 
 use branches::{Branch, BranchOptions};
+use colour::ColourOptions;
 use components::SizeFilterOptions;
 use definitions::{Connectivity, GrayF32, Mask, Point, RidgePolarity};
 pub use error::PipelineError;
@@ -79,6 +81,8 @@ pub struct Options {
     pub segments: SegmentOptions,
     /// Grouping into branches.
     pub branches: BranchOptions,
+    /// Colour evidence a branch needs.
+    pub colour: ColourOptions,
     /// Analyse a copy whose longest side is at most this many pixels; 0 = never downscale.
     pub max_side_px: u32,
     /// Whether to draw the overlay.
@@ -91,6 +95,9 @@ pub struct Options {
 pub const MAX_SIGMA_PX: f32 = 32.0;
 /// Most σ values accepted.
 pub const MAX_SIGMAS: usize = 16;
+/// Most Hough accumulator cells (ρ bins × θ bins) an analysis may allocate: 40 M cells are 160 MB
+/// of `u32`, and peak finding keeps one working copy.
+pub const MAX_ACCUMULATOR_CELLS: u64 = 40_000_000;
 /// Smallest non-zero `max_side_px`: below it nothing of a plant is left to analyse.
 pub const MIN_ANALYSIS_SIDE_PX: u32 = 64;
 
@@ -119,7 +126,14 @@ impl Options {
             hough: HoughOptions { theta_step_deg: 1.0, rho_step_px: 1.0 },
             peaks: PeakOptions { num_peaks: 20, threshold_ratio: 0.5 },
             segments: SegmentOptions { fill_gap_px: 20.0, min_length_px: 40.0 },
-            branches: BranchOptions { merge_angle_deg: 5.0, merge_rho_px: 15.0, outlier_px: 5.0 },
+            branches: BranchOptions {
+                merge_angle_deg: 5.0,
+                merge_rho_px: 15.0,
+                outlier_px: 5.0,
+                min_coverage: 0.0,
+                collinear_px: 0.0,
+            },
+            colour: ColourOptions { min_plant_fraction: 0.0 },
             max_side_px: 0,
             overlay_mode: OverlayMode::Inline,
             overlay: OverlayOptions { max_side_px: 1600 },
@@ -129,6 +143,7 @@ impl Options {
     /// Preset `default`: scale-normalised multi-scale Frangi with zero-sum kernels and an automatic
     /// structure constant, analysed at a bounded resolution (DESIGN.md §5.3).
     pub fn default_preset() -> Options {
+        let paper = Options::paper();
         Options {
             preset: Preset::Default,
             frangi: FrangiOptions {
@@ -139,8 +154,12 @@ impl Options {
                 kernels: KernelStyle::ZeroSum,
             },
             peaks: PeakOptions { num_peaks: 20, threshold_ratio: 0.3 },
+            // README, accuracy section: each of these raised the harness scores
+            // (`cargo run --release --example tune`).
+            branches: BranchOptions { min_coverage: 0.6, collinear_px: 8.0, ..paper.branches },
+            colour: ColourOptions { min_plant_fraction: 0.5 },
             max_side_px: 1024,
-            ..Options::paper()
+            ..paper
         }
     }
 
@@ -179,6 +198,9 @@ impl Options {
         non_negative("merge_angle_deg", self.branches.merge_angle_deg)?;
         non_negative("merge_rho_px", self.branches.merge_rho_px)?;
         non_negative("outlier_px", self.branches.outlier_px)?;
+        unit_interval("min_coverage", self.branches.min_coverage)?;
+        non_negative("collinear_px", self.branches.collinear_px)?;
+        unit_interval("min_plant_colour", self.colour.min_plant_fraction)?;
         if self.max_side_px != 0 && self.max_side_px < MIN_ANALYSIS_SIDE_PX {
             return Err(PipelineError::invalid(
                 "max_side_px",
@@ -203,6 +225,10 @@ fn positive(name: &str, v: f64) -> Result<(), PipelineError> {
 
 fn non_negative(name: &str, v: f64) -> Result<(), PipelineError> {
     if v.is_finite() && v >= 0.0 { Ok(()) } else { Err(PipelineError::invalid(name, v, "a finite number ≥ 0")) }
+}
+
+fn unit_interval(name: &str, v: f64) -> Result<(), PipelineError> {
+    if (0.0..=1.0).contains(&v) { Ok(()) } else { Err(PipelineError::invalid(name, v, "a number in [0, 1]")) }
 }
 
 fn in_range(name: &str, v: f64, lo: f64, hi: f64) -> Result<(), PipelineError> {
@@ -313,6 +339,7 @@ pub fn analyze_with(photo: &RgbImage, options: &Options, control: &Control) -> R
     let downscaled = downscale_to_fit(photo, options.max_side_px);
     let analysed = downscaled.as_ref().unwrap_or(photo);
     let (aw, ah) = analysed.dimensions();
+    check_accumulator_size(aw, ah, &options.hough)?;
     let gray = gray::rgb_to_gray(analysed);
     let vesselness = vesselness::frangi(&gray, &options.frangi);
     timings.vesselness = t.elapsed();
@@ -338,7 +365,10 @@ pub fn analyze_with(photo: &RgbImage, options: &Options, control: &Control) -> R
     let t = Instant::now();
     let (sx, sy) = (f64::from(width) / f64::from(aw), f64::from(height) / f64::from(ah));
     let to_photo = |p: Point| Point::new((p.x + 0.5) * sx - 0.5, (p.y + 0.5) * sy - 0.5);
-    let found = branches::cluster_lines(&segments, &options.branches);
+    let mut found = branches::cluster_lines(&segments, &options.branches);
+    if options.colour.min_plant_fraction > 0.0 {
+        found.retain(|b| colour::plant_fraction(analysed, b.start, b.end) >= options.colour.min_plant_fraction);
+    }
     let branches: Vec<Branch> =
         if downscaled.is_some() { found.iter().map(|b| b.mapped(to_photo)).collect() } else { found };
     timings.branches = t.elapsed();
@@ -357,6 +387,25 @@ pub fn analyze_with(photo: &RgbImage, options: &Options, control: &Control) -> R
         StageCapture::Discard => None,
     };
     Ok(Analysis { branches, width, height, analysed_width: aw, analysed_height: ah, timings, overlay, stages })
+}
+
+/// Refuses Hough resolutions whose accumulator for a `w × h` image exceeds
+/// [`MAX_ACCUMULATOR_CELLS`] (MATLAB `hough`'s sizes: `2·ceil(90/θstep)` angles,
+/// `2·ceil(D/ρstep) + 1` distances).
+fn check_accumulator_size(w: u32, h: u32, hough: &HoughOptions) -> Result<(), PipelineError> {
+    let diagonal = f64::from(w.saturating_sub(1)).hypot(f64::from(h.saturating_sub(1)));
+    let n_rho = 2.0 * (diagonal / hough.rho_step_px).ceil() + 1.0;
+    let n_theta = 2.0 * (90.0 / hough.theta_step_deg).ceil();
+    if n_rho * n_theta > MAX_ACCUMULATOR_CELLS as f64 {
+        let value = format!("{} (with theta_step_deg = {})", hough.rho_step_px, hough.theta_step_deg);
+        let allowed = format!(
+            "steps giving at most {MAX_ACCUMULATOR_CELLS} accumulator cells for this {w}×{h} image \
+             (this needs {}); use coarser steps or a smaller max_side_px",
+            n_rho * n_theta
+        );
+        return Err(PipelineError::invalid("rho_step_px", value, &allowed));
+    }
+    Ok(())
 }
 
 /// A copy of `photo` whose longest side is `max_side_px`, or `None` when it already fits (or
@@ -397,6 +446,17 @@ mod tests {
         let mut o = Options::paper();
         o.hough.theta_step_deg = 0.0;
         assert!(matches!(o.validate(), Err(PipelineError::InvalidParameter { name, .. }) if name == "theta_step_deg"));
+    }
+
+    #[test]
+    fn too_fine_a_hough_grid_is_refused_before_allocating() {
+        let photo = RgbImage::from_pixel(4000, 3000, image::Rgb([200, 200, 200]));
+        let mut o = Options::paper();
+        o.hough = HoughOptions { theta_step_deg: 0.1, rho_step_px: 0.1 };
+        assert!(
+            matches!(analyze(&photo, &o), Err(PipelineError::InvalidParameter { name, .. }) if name == "rho_step_px")
+        );
+        assert!(check_accumulator_size(4000, 3000, &Options::paper().hough).is_ok());
     }
 
     #[test]

@@ -3,7 +3,6 @@
 //! The palette is Sasha Trubetskoy's "20 simple, distinct colours" (2017), the same order every time,
 //! so branch `id` k always has colour k. Lines are anti-aliased (Xiaolin Wu, via `imageproc`).
 
-use image::imageops::{self, FilterType};
 use image::{Rgb, RgbImage};
 use imageproc::drawing::draw_antialiased_line_segment_mut;
 use imageproc::pixelops::interpolate;
@@ -11,6 +10,10 @@ use imageproc::pixelops::interpolate;
 use super::branches::Branch;
 use super::definitions::{Mask, Point};
 use super::hough::HoughSegment;
+
+// Until `pub mod resize;` is declared in `pipeline/mod.rs` (then replace this with `use super::resize;`).
+#[path = "resize.rs"]
+pub mod resize;
 
 /// The fixed palette, in branch order; branch k (0-based) gets `PALETTE[k % 20]`.
 pub const PALETTE: [[u8; 3]; 20] = [
@@ -50,17 +53,13 @@ pub struct OverlayOptions {
 }
 
 /// Draws `branches` (in the photo's pixel coordinates) over a copy of `photo` scaled to fit
-/// `options.max_side_px`; line width follows the overlay's size.
+/// `options.max_side_px` (area average, [`resize::downscale_area`]); line width follows the
+/// overlay's size.
 pub fn draw_overlay(photo: &RgbImage, branches: &[Branch], options: &OverlayOptions) -> RgbImage {
     let (w, h) = photo.dimensions();
-    let longest = w.max(h).max(1);
-    let scale = if longest > options.max_side_px { f64::from(options.max_side_px) / f64::from(longest) } else { 1.0 };
-    let mut canvas = if scale < 1.0 {
-        let nw = ((f64::from(w) * scale).round() as u32).max(1);
-        let nh = ((f64::from(h) * scale).round() as u32).max(1);
-        imageops::resize(photo, nw, nh, FilterType::Triangle)
-    } else {
-        photo.clone()
+    let mut canvas = match resize::fit_within(w, h, options.max_side_px.max(1)) {
+        Some((nw, nh)) => resize::downscale_area(photo, nw, nh),
+        None => photo.clone(),
     };
     let (sx, sy) = (f64::from(canvas.width()) / f64::from(w), f64::from(canvas.height()) / f64::from(h));
     let to_canvas = |p: Point| ((p.x + 0.5) * sx - 0.5, (p.y + 0.5) * sy - 0.5);

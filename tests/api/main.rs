@@ -4,7 +4,11 @@
 //! same file with the same parameters.
 
 mod analyze;
+mod auth;
+mod clients;
+mod cors;
 mod errors;
 mod helpers;
 mod operations;
+mod page;
 mod shutdown;

@@ -154,3 +154,24 @@ async fn queue_depth_counts_analyses_waiting_for_a_worker() {
     assert_eq!(app.metric("plantbranch_queue_depth").await, 0.0);
     assert_eq!(admission.available(), 3);
 }
+
+#[tokio::test]
+async fn healthcheck_subcommand_exits_0_against_a_live_service_and_1_without_one() {
+    let app = spawn_app().await;
+    let addr = app.base.trim_start_matches("http://").to_string();
+    let run = |addr: String| {
+        tokio::task::spawn_blocking(move || {
+            std::process::Command::new(env!("CARGO_BIN_EXE_plantbranch"))
+                .args(["healthcheck", "--addr", &addr, "--timeout-ms", "2000"])
+                .output()
+                .unwrap()
+        })
+    };
+    let up = run(addr.clone()).await.unwrap();
+    assert!(up.status.success(), "{}", String::from_utf8_lossy(&up.stderr));
+    // A port nobody listens on: bind one, then free it.
+    let free = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap();
+    let down = run(free.to_string()).await.unwrap();
+    assert_eq!(down.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&down.stderr).contains("cannot connect"));
+}

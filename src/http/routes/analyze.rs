@@ -39,6 +39,8 @@ struct Answer {
     post,
     path = "/v1/analyze",
     tag = "analysis",
+    // Keys are a deployment choice (`--api-keys`): open by default, a bearer key when configured.
+    security((), ("bearer" = [])),
     params(crate::http::dto::AnalyzeQuery),
     request_body(
         description = "The photo: a multipart form, or the image itself",
@@ -62,6 +64,11 @@ struct Answer {
             body = Problem, content_type = "application/problem+json",
             example = json!({"type": "https://plantbranch.dev/problems/invalid-parameter", "title": "Invalid parameter",
                              "status": 400, "detail": "invalid parameter `beta` = -1: allowed a finite number > 0"})),
+        (status = 401, description = "API keys are configured and `Authorization: Bearer <key>` is missing or wrong",
+            headers(("WWW-Authenticate" = String, description = "`Bearer`")),
+            body = Problem, content_type = "application/problem+json",
+            example = json!({"type": "https://plantbranch.dev/problems/unauthorized", "title": "Unauthorized",
+                             "status": 401, "detail": "the API key is not valid"})),
         (status = 406, description = "`Accept` allows neither JSON nor PNG", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "The body exceeds the byte limit", body = Problem, content_type = "application/problem+json",
             example = json!({"type": "https://plantbranch.dev/problems/body-too-large", "title": "Request body too large",

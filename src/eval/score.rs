@@ -1,0 +1,202 @@
+//! Scores found branches against ground truth: counts (the paper's measure) and segments.
+//!
+//! Definitions (every mean is over images; one image = one scene at one light level):
+//! - **exact-count rate**: share of images whose found count equals the true count.
+//! - **percentage of detection** (Amean et al. 2013, Table 1): `100 · (1 − |found − true| / true)`
+//!   per image, then averaged. It is negative when more than twice the true count is found; it is
+//!   reported as is, not clamped.
+//! - **mean absolute count error**: mean of `|found − true|`.
+//! - **segment matching**: a found segment matches a true one when (1) their undirected directions
+//!   differ by at most [`MatchTolerance::max_angle_deg`] (6°, modulo 180°), (2) the found segment's
+//!   midpoint is within `max(width_px, min_width_px) / 2 + slack_px` (min width 3 px, slack 1.5 px for
+//!   rasterisation and anti-aliasing) of the true segment's axis, measured perpendicular to it, and
+//!   (3) that midpoint's projection onto the axis falls between the true segment's end points
+//!   (inclusive). Pairs are made one-to-one, greedily by the smallest perpendicular distance (ties:
+//!   smaller angle difference, then lower indices).
+//! - **segment precision** = matched found / all found and **segment recall** = matched true / all
+//!   true, both micro-averaged (totals over the whole set). Precision is 0 when nothing was found.
+//! - **illumination stability**: share of scenes whose found count at the lowest light level equals
+//!   the found count at the highest (35% and 100% in the standard set). It says nothing of
+//!   correctness: a detector that always finds nothing is perfectly stable.
+
+use serde::{Deserialize, Serialize};
+
+use super::scene::TrueBranch;
+use crate::pipeline::branches::Branch;
+use crate::pipeline::definitions::{Point, direction_deg};
+
+/// A found segment, in the photo's pixels (see [`definitions`](crate::pipeline::definitions)).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Segment {
+    /// One end.
+    pub start: Point,
+    /// The other end.
+    pub end: Point,
+}
+
+impl From<&Branch> for Segment {
+    fn from(b: &Branch) -> Segment {
+        Segment { start: b.start, end: b.end }
+    }
+}
+
+/// How close a found segment must be to a true one to match it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MatchTolerance {
+    /// Largest difference of undirected directions, degrees (inclusive).
+    pub max_angle_deg: f64,
+    /// True segments narrower than this count as this wide, pixels.
+    pub min_width_px: f64,
+    /// Added to the half width, pixels: rasterisation and anti-aliasing.
+    pub slack_px: f64,
+}
+
+/// The tolerance the harness reports with.
+pub const TOLERANCE: MatchTolerance = MatchTolerance { max_angle_deg: 6.0, min_width_px: 3.0, slack_px: 1.5 };
+
+/// Undirected difference of two directions given in degrees, in `[0, 90]`.
+pub fn angle_difference_deg(a: f64, b: f64) -> f64 {
+    let d = (a - b).rem_euclid(180.0);
+    d.min(180.0 - d)
+}
+
+/// The perpendicular distance from `found`'s midpoint to `truth`'s axis, if the pair matches under
+/// `tol`; `None` otherwise.
+pub fn match_distance(found: &Segment, truth: &TrueBranch, tol: &MatchTolerance) -> Option<f64> {
+    let (a, b) = (truth.start, truth.end);
+    let len = a.distance(b);
+    if len == 0.0 || found.start.distance(found.end) == 0.0 {
+        return None;
+    }
+    if angle_difference_deg(direction_deg(found.start, found.end), truth.angle_deg()) > tol.max_angle_deg {
+        return None;
+    }
+    let mid = Point::new((found.start.x + found.end.x) / 2.0, (found.start.y + found.end.y) / 2.0);
+    let (ux, uy) = ((b.x - a.x) / len, (b.y - a.y) / len);
+    let (rx, ry) = (mid.x - a.x, mid.y - a.y);
+    let along = rx * ux + ry * uy;
+    let across = (ry * ux - rx * uy).abs();
+    let reach = truth.width_px.max(tol.min_width_px) / 2.0 + tol.slack_px;
+    ((0.0..=len).contains(&along) && across <= reach).then_some(across)
+}
+
+/// One-to-one matches `(found index, true index)`, greedy by the smallest distance.
+pub fn match_segments(found: &[Segment], truth: &[TrueBranch], tol: &MatchTolerance) -> Vec<(usize, usize)> {
+    let mut candidates: Vec<(f64, f64, usize, usize)> = Vec::new();
+    for (i, f) in found.iter().enumerate() {
+        for (j, t) in truth.iter().enumerate() {
+            if let Some(d) = match_distance(f, t, tol) {
+                let da = angle_difference_deg(direction_deg(f.start, f.end), t.angle_deg());
+                candidates.push((d, da, i, j));
+            }
+        }
+    }
+    candidates.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.total_cmp(&y.1)).then(x.2.cmp(&y.2)).then(x.3.cmp(&y.3)));
+    let (mut used_found, mut used_true) = (vec![false; found.len()], vec![false; truth.len()]);
+    let mut pairs = Vec::new();
+    for (_, _, i, j) in candidates {
+        if !used_found[i] && !used_true[j] {
+            used_found[i] = true;
+            used_true[j] = true;
+            pairs.push((i, j));
+        }
+    }
+    pairs
+}
+
+/// The paper's percentage of detection for one image: `100 · (1 − |found − true| / true)`.
+/// `true_count` must be > 0 (every scene has a stem).
+pub fn detection_percentage(found: usize, true_count: usize) -> f64 {
+    assert!(true_count > 0, "percentage of detection needs a true count > 0");
+    100.0 * (1.0 - found.abs_diff(true_count) as f64 / true_count as f64)
+}
+
+/// The outcome on one image.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ImageScore {
+    /// Scene index.
+    pub scene: usize,
+    /// Light level of the photo (1 = full).
+    pub light: f64,
+    /// Number of true segments.
+    pub true_count: usize,
+    /// Number of branches found.
+    pub found_count: usize,
+    /// One-to-one matched pairs.
+    pub matched: usize,
+}
+
+impl ImageScore {
+    /// Scores `found` against `truth` with [`TOLERANCE`].
+    pub fn new(scene: usize, light: f64, found: &[Segment], truth: &[TrueBranch]) -> ImageScore {
+        let matched = match_segments(found, truth, &TOLERANCE).len();
+        ImageScore { scene, light, true_count: truth.len(), found_count: found.len(), matched }
+    }
+}
+
+/// Set-level scores (see the module doc for the definitions).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// Number of images.
+    pub images: usize,
+    /// Share of images with the exact count, 0–1.
+    pub exact_count_rate: f64,
+    /// Mean percentage of detection, may be negative.
+    pub mean_detection_pct: f64,
+    /// Mean `|found − true|`.
+    pub mean_abs_count_error: f64,
+    /// Matched found / all found (0 when nothing was found).
+    pub precision: f64,
+    /// Matched true / all true.
+    pub recall: f64,
+    /// Share of scenes whose count at the lowest light equals the count at the highest; `None` if
+    /// no scene was photographed at two light levels.
+    pub illumination_stability: Option<f64>,
+    /// Total true segments.
+    pub true_total: usize,
+    /// Total found branches.
+    pub found_total: usize,
+    /// Total matched pairs.
+    pub matched_total: usize,
+}
+
+/// Aggregates per-image scores. An empty input gives zeros.
+pub fn summarize(scores: &[ImageScore]) -> Summary {
+    let n = scores.len();
+    let mean = |f: &dyn Fn(&ImageScore) -> f64| if n == 0 { 0.0 } else { scores.iter().map(f).sum::<f64>() / n as f64 };
+    let true_total: usize = scores.iter().map(|s| s.true_count).sum();
+    let found_total: usize = scores.iter().map(|s| s.found_count).sum();
+    let matched_total: usize = scores.iter().map(|s| s.matched).sum();
+    let ratio = |a: usize, b: usize| if b == 0 { 0.0 } else { a as f64 / b as f64 };
+    Summary {
+        images: n,
+        exact_count_rate: mean(&|s| f64::from(u8::from(s.found_count == s.true_count))),
+        mean_detection_pct: mean(&|s| detection_percentage(s.found_count, s.true_count)),
+        mean_abs_count_error: mean(&|s| s.found_count.abs_diff(s.true_count) as f64),
+        precision: ratio(matched_total, found_total),
+        recall: ratio(matched_total, true_total),
+        illumination_stability: illumination_stability(scores),
+        true_total,
+        found_total,
+        matched_total,
+    }
+}
+
+/// Share of scenes whose found count at their lowest light equals that at their highest.
+pub fn illumination_stability(scores: &[ImageScore]) -> Option<f64> {
+    let mut scenes: Vec<usize> = scores.iter().map(|s| s.scene).collect();
+    scenes.sort_unstable();
+    scenes.dedup();
+    let mut compared = 0usize;
+    let mut stable = 0usize;
+    for scene in scenes {
+        let of_scene: Vec<&ImageScore> = scores.iter().filter(|s| s.scene == scene).collect();
+        let brightest = of_scene.iter().max_by(|a, b| a.light.total_cmp(&b.light)).expect("non-empty");
+        let darkest = of_scene.iter().min_by(|a, b| a.light.total_cmp(&b.light)).expect("non-empty");
+        if brightest.light > darkest.light {
+            compared += 1;
+            stable += usize::from(brightest.found_count == darkest.found_count);
+        }
+    }
+    (compared > 0).then(|| stable as f64 / compared as f64)
+}
