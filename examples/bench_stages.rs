@@ -25,7 +25,7 @@ use image::imageops::{self, FilterType};
 use image::{GrayImage, ImageFormat};
 use plantbranch::params;
 use plantbranch::pipeline::decode::{DecodeLimits, decode_image};
-use plantbranch::pipeline::overlay::resize;
+use plantbranch::pipeline::resize;
 use plantbranch::pipeline::{Options, analyze, branches, components, gray, hough, overlay, threshold, vesselness};
 use plantbranch::report::{build_report, encode_png};
 use serde_json::json;

@@ -31,11 +31,11 @@ struct Floors {
 
 const DEFAULT_FLOORS: Floors = Floors {
     exact_count_rate: 0.28,        // measured 0.333
-    mean_detection_pct: 73.0,      // measured 78.5
-    precision: 0.67,               // measured 0.721
-    recall: 0.78,                  // measured 0.838
+    mean_detection_pct: 80.0,      // measured 85.6
+    precision: 0.85,               // measured 0.900
+    recall: 0.75,                  // measured 0.803
     illumination_stability: 0.78,  // measured 0.833
-    max_mean_abs_count_error: 1.5, // measured 1.22
+    max_mean_abs_count_error: 1.3, // measured 1.03
 };
 
 #[test]

@@ -14,6 +14,7 @@ pub mod error;
 pub mod gray;
 pub mod hough;
 pub mod overlay;
+pub mod resize;
 pub mod threshold;
 pub mod vesselness;
 
@@ -21,7 +22,6 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use image::RgbImage;
-use image::imageops::{self, FilterType};
 
 use branches::{Branch, BranchOptions};
 use colour::ColourOptions;
@@ -147,16 +147,17 @@ impl Options {
         Options {
             preset: Preset::Default,
             frangi: FrangiOptions {
-                sigmas: vec![1.0, 2.0, 3.0, 4.0],
+                sigmas: vec![1.5, 2.5, 4.0],
                 beta: 0.5,
                 c: StructureConstant::Auto,
                 polarity: RidgePolarity::Dark,
                 kernels: KernelStyle::ZeroSum,
             },
-            peaks: PeakOptions { num_peaks: 20, threshold_ratio: 0.3 },
+            peaks: PeakOptions { num_peaks: 12, threshold_ratio: 0.3 },
+            segments: SegmentOptions { fill_gap_px: 10.0, ..paper.segments },
             // README, accuracy section: each of these raised the harness scores
             // (`cargo run --release --example tune`).
-            branches: BranchOptions { min_coverage: 0.6, collinear_px: 8.0, ..paper.branches },
+            branches: BranchOptions { min_coverage: 0.6, collinear_px: 12.0, ..paper.branches },
             colour: ColourOptions { min_plant_fraction: 0.5 },
             max_side_px: 1024,
             ..paper
@@ -412,14 +413,7 @@ fn check_accumulator_size(w: u32, h: u32, hough: &HoughOptions) -> Result<(), Pi
 /// `max_side_px` is 0).
 fn downscale_to_fit(photo: &RgbImage, max_side_px: u32) -> Option<RgbImage> {
     let (w, h) = photo.dimensions();
-    let longest = w.max(h);
-    if max_side_px == 0 || longest <= max_side_px {
-        return None;
-    }
-    let scale = f64::from(max_side_px) / f64::from(longest);
-    let nw = ((f64::from(w) * scale).round() as u32).max(1);
-    let nh = ((f64::from(h) * scale).round() as u32).max(1);
-    Some(imageops::resize(photo, nw, nh, FilterType::Triangle))
+    resize::fit_within(w, h, max_side_px).map(|(nw, nh)| resize::downscale_area(photo, nw, nh))
 }
 
 #[cfg(test)]

@@ -11,9 +11,7 @@ use super::branches::Branch;
 use super::definitions::{Mask, Point};
 use super::hough::HoughSegment;
 
-// Until `pub mod resize;` is declared in `pipeline/mod.rs` (then replace this with `use super::resize;`).
-#[path = "resize.rs"]
-pub mod resize;
+use super::resize;
 
 /// The fixed palette, in branch order; branch k (0-based) gets `PALETTE[k % 20]`.
 pub const PALETTE: [[u8; 3]; 20] = [
