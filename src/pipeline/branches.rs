@@ -62,6 +62,36 @@ impl Branch {
     }
 }
 
+impl Branch {
+    /// The branch clipped to a `width × height` image's extent (pixel centres `0..=width−1` by
+    /// `0..=height−1`), along its own line (Liang–Barsky); `None` if nothing of it is inside.
+    /// Merging extends a branch along its line, which can leave the image near a border.
+    pub fn clipped_to(&self, width: u32, height: u32) -> Option<Branch> {
+        let (x_max, y_max) = (f64::from(width.max(1) - 1), f64::from(height.max(1) - 1));
+        let (dx, dy) = (self.end.x - self.start.x, self.end.y - self.start.y);
+        let (mut t0, mut t1) = (0.0f64, 1.0f64);
+        for (p, q) in [(-dx, self.start.x), (dx, x_max - self.start.x), (-dy, self.start.y), (dy, y_max - self.start.y)]
+        {
+            if p == 0.0 {
+                if q < 0.0 {
+                    return None;
+                }
+            } else {
+                let r = q / p;
+                if p < 0.0 { t0 = t0.max(r) } else { t1 = t1.min(r) }
+            }
+        }
+        if t0 > t1 {
+            return None;
+        }
+        if t0 == 0.0 && t1 == 1.0 {
+            return Some(self.clone());
+        }
+        let at = |t: f64| Point::new(self.start.x + dx * t, self.start.y + dy * t);
+        Some(Branch { start: at(t0), end: at(t1), ..self.clone() })
+    }
+}
+
 /// `(θ, ρ)` of the line through `a` and `b`, θ in `[−90, 90)`; `None` when they coincide.
 pub fn normal_form(a: Point, b: Point) -> Option<(f64, f64)> {
     let (dx, dy) = (b.x - a.x, b.y - a.y);
@@ -299,6 +329,24 @@ mod tests {
         let c: Vec<[u32; 2]> = (0..60).map(|k| [300 + k, 320 + k]).collect();
         let segs = vec![segment(-45.0, 0.0, (0..60).map(|k| [300 + k, 300 + k]).collect()), segment(-45.0, -14.0, c)];
         assert_eq!(cluster_lines(&segs, &BranchOptions { collinear_px: 4.0, merge_rho_px: 5.0, ..OPTS }).len(), 2);
+    }
+
+    #[test]
+    fn clipping_keeps_the_line_and_cuts_at_the_border() {
+        let b = Branch {
+            theta_deg: -45.0,
+            rho_px: 0.0,
+            start: Point::new(-5.0, -5.0),
+            end: Point::new(20.0, 20.0),
+            votes: 3,
+        };
+        let c = b.clipped_to(10, 12).unwrap();
+        assert!((c.start.x - 0.0).abs() < 1e-12 && (c.start.y - 0.0).abs() < 1e-12, "{c:?}");
+        assert!((c.end.x - 9.0).abs() < 1e-12 && (c.end.y - 9.0).abs() < 1e-12, "{c:?}");
+        let outside = Branch { start: Point::new(-5.0, 3.0), end: Point::new(-1.0, 3.0), ..b.clone() };
+        assert!(outside.clipped_to(10, 12).is_none());
+        let inside = Branch { start: Point::new(1.0, 1.0), end: Point::new(5.0, 3.0), ..b };
+        assert_eq!(inside.clipped_to(10, 12), Some(inside.clone()));
     }
 
     #[test]

@@ -366,7 +366,8 @@ pub fn analyze_with(photo: &RgbImage, options: &Options, control: &Control) -> R
     let t = Instant::now();
     let (sx, sy) = (f64::from(width) / f64::from(aw), f64::from(height) / f64::from(ah));
     let to_photo = |p: Point| Point::new((p.x + 0.5) * sx - 0.5, (p.y + 0.5) * sy - 0.5);
-    let mut found = branches::cluster_lines(&segments, &options.branches);
+    let mut found: Vec<Branch> =
+        branches::cluster_lines(&segments, &options.branches).iter().filter_map(|b| b.clipped_to(aw, ah)).collect();
     if options.colour.min_plant_fraction > 0.0 {
         found.retain(|b| colour::plant_fraction(analysed, b.start, b.end) >= options.colour.min_plant_fraction);
     }

@@ -36,8 +36,9 @@ pub enum StructureConstant {
     /// norm `√(Hxx² + 2·Hxy² + Hyy²) = √(λa² + λb²)` of the scale-normalised Hessian — Frangi et al.'s
     /// "half the value of the maximum Hessian norm", applied once across all scales (scikit-image
     /// takes it from the first scale only). Scaling the image by k scales c by k, so the output does
-    /// not depend on contrast. It costs a second pass of convolutions. A flat image (max norm 0) gives
-    /// V = 0 everywhere.
+    /// not depend on contrast. Up to [`CACHE_MAX_PIXELS`] pixels the eigenvalues of every scale are
+    /// kept from the one pass of convolutions (8 bytes per pixel per scale); larger images pay a
+    /// second pass instead. A flat image (max norm 0) gives V = 0 everywhere.
     Auto,
 }
 
@@ -75,6 +76,12 @@ pub fn frangi(image: &GrayF32, options: &FrangiOptions) -> GrayF32 {
 
 /// [`frangi`] with the execution mode chosen by the caller (the output does not depend on it).
 pub fn frangi_with(image: &GrayF32, options: &FrangiOptions, execution: Execution) -> GrayF32 {
+    frangi_impl(image, options, execution, CACHE_MAX_PIXELS)
+}
+
+/// [`frangi_with`], caching the eigenvalues under [`StructureConstant::Auto`] only for images of at
+/// most `cache_max_pixels` pixels.
+fn frangi_impl(image: &GrayF32, options: &FrangiOptions, execution: Execution, cache_max_pixels: usize) -> GrayF32 {
     debug_assert!(!options.sigmas.is_empty(), "sigmas must not be empty");
     debug_assert!(options.sigmas.iter().all(|&s| s > 0.0 && s <= 32.0), "sigmas must be in (0, 32]");
     debug_assert!(options.beta > 0.0 && options.beta.is_finite(), "beta must be positive");
@@ -106,15 +113,55 @@ pub fn frangi_with(image: &GrayF32, options: &FrangiOptions, execution: Executio
     };
     let mut engine = SeparableHessian::new(width, height);
 
+    let measure = |c: f32| Measure {
+        inv_two_beta_sq: 1.0 / (2.0 * options.beta * options.beta),
+        inv_two_c_sq: 1.0 / (2.0 * c * c),
+        // Rejected where sign·λb < 0: λb < 0 for dark ridges, λb > 0 for bright ones.
+        sign: match options.polarity {
+            RidgePolarity::Dark => 1.0,
+            RidgePolarity::Bright => -1.0,
+        },
+    };
+
     let c = match options.c {
         StructureConstant::Fixed(c) => c,
+        StructureConstant::Auto if width * height <= cache_max_pixels => {
+            // One pass of convolutions: keep every scale's eigenvalues, then take c from them.
+            let mut eigen: Vec<(Vec<f32>, Vec<f32>)> = Vec::with_capacity(kernels.len());
+            for k in &kernels {
+                engine.prepare(&input, k, execution);
+                let (mut la, mut lb) = (vec![0.0f32; width * height], vec![0.0f32; width * height]);
+                cache_scale(&engine, k, execution, width, &mut out, &mut la, &mut lb);
+                eigen.push((la, lb));
+            }
+            let max_norm = out.iter().fold(0.0f32, |m, &v| m.max(v)).sqrt();
+            out.fill(0.0);
+            let c = 0.5 * max_norm;
+            if !(c > 0.0 && c.is_finite()) {
+                return to_image(w, h, out);
+            }
+            let measure = measure(c);
+            let chunk = ROWS_PER_TASK * width;
+            let job = |(i, out): (usize, &mut [f32])| {
+                let range = i * chunk..i * chunk + out.len();
+                for (la, lb) in &eigen {
+                    measure.accumulate(&la[range.clone()], &lb[range.clone()], out);
+                }
+            };
+            match execution {
+                Execution::Serial => out.chunks_mut(chunk).enumerate().for_each(job),
+                Execution::Parallel => out.par_chunks_mut(chunk).enumerate().for_each(job),
+            }
+            return to_image(w, h, out);
+        }
         StructureConstant::Auto => {
+            // Large images: two passes of convolutions instead of caching every scale.
             // First pass: the largest squared Frobenius norm over all scales, per pixel in `out`.
             for k in &kernels {
                 engine.prepare(&input, k, execution);
                 for_each_row(&engine, k, execution, &mut out, width, |row, out_row| {
                     for (o, ((&xx, &xy), &yy)) in out_row.iter_mut().zip(row.xx.iter().zip(row.xy).zip(row.yy)) {
-                        *o = o.max(xx * xx + 2.0 * xy * xy + yy * yy);
+                        *o = o.max(frobenius_sq(xx, xy, yy));
                     }
                 });
             }
@@ -128,15 +175,7 @@ pub fn frangi_with(image: &GrayF32, options: &FrangiOptions, execution: Executio
         }
     };
 
-    let measure = Measure {
-        inv_two_beta_sq: 1.0 / (2.0 * options.beta * options.beta),
-        inv_two_c_sq: 1.0 / (2.0 * c * c),
-        // Rejected where sign·λb < 0: λb < 0 for dark ridges, λb > 0 for bright ones.
-        sign: match options.polarity {
-            RidgePolarity::Dark => 1.0,
-            RidgePolarity::Bright => -1.0,
-        },
-    };
+    let measure = measure(c);
     for k in &kernels {
         engine.prepare(&input, k, execution);
         for_each_row(&engine, k, execution, &mut out, width, |row, out_row| measure.accumulate_row(row, out_row));
@@ -158,13 +197,75 @@ impl Measure {
     fn accumulate_row(&self, row: HessianRow<'_>, out: &mut [f32]) {
         for (o, ((&xx, &xy), &yy)) in out.iter_mut().zip(row.xx.iter().zip(row.xy).zip(row.yy)) {
             let (la, lb) = eigenvalues(xx, xy, yy);
-            let lb = if lb == 0.0 { KROON_EPS } else { lb };
-            let rb = (la / lb) * (la / lb); // Frangi's R_B², eq. (11)
-            let s2 = la * la + lb * lb; // S², eq. (12)
-            let v = exp_nonpositive(-rb * self.inv_two_beta_sq) * (1.0 - exp_nonpositive(-s2 * self.inv_two_c_sq)); // eq. (15)
-            let v = if self.sign * lb < 0.0 { 0.0 } else { v };
-            *o = o.max(v);
+            *o = o.max(self.value(la, lb));
         }
+    }
+
+    /// `out[i] = max(out[i], V(la[i], lb[i]))` from cached eigenvalues.
+    #[inline]
+    fn accumulate(&self, la: &[f32], lb: &[f32], out: &mut [f32]) {
+        for (o, (&la, &lb)) in out.iter_mut().zip(la.iter().zip(lb)) {
+            *o = o.max(self.value(la, lb));
+        }
+    }
+
+    /// V at one pixel from its eigenvalues, `|la| ≤ |lb|`.
+    #[inline(always)]
+    fn value(&self, la: f32, lb: f32) -> f32 {
+        let lb = if lb == 0.0 { KROON_EPS } else { lb };
+        let rb = (la / lb) * (la / lb); // Frangi's R_B², eq. (11)
+        let s2 = la * la + lb * lb; // S², eq. (12)
+        let v = exp_nonpositive(-rb * self.inv_two_beta_sq) * (1.0 - exp_nonpositive(-s2 * self.inv_two_c_sq)); // eq. (15)
+        if self.sign * lb < 0.0 { 0.0 } else { v }
+    }
+}
+
+/// Images up to this many pixels (4 MP, e.g. 2048 × 2048) with [`StructureConstant::Auto`] run the
+/// convolutions once and keep each scale's eigenvalues (8 bytes per pixel per scale: 128 MB for
+/// 4 scales at 4 MP); larger ones recompute the Hessian in a second pass to bound memory.
+pub const CACHE_MAX_PIXELS: usize = 4 << 20;
+
+/// The squared Frobenius norm `Hxx² + 2·Hxy² + Hyy²` of the Hessian.
+#[inline(always)]
+fn frobenius_sq(xx: f32, xy: f32, yy: f32) -> f32 {
+    xx * xx + 2.0 * xy * xy + yy * yy
+}
+
+/// One scale of the cached path: `norm[x] = max(norm[x], ‖H‖²_F)` and the eigenvalues into `la`, `lb`.
+fn cache_scale(
+    engine: &SeparableHessian,
+    kernels: &ScaleKernels,
+    execution: Execution,
+    width: usize,
+    norm: &mut [f32],
+    la: &mut [f32],
+    lb: &mut [f32],
+) {
+    type Rows<'a> = ((&'a mut [f32], &'a mut [f32]), &'a mut [f32]);
+    let job = |scratch: &mut RowScratch, (y, ((norm, la), lb)): (usize, Rows<'_>)| {
+        let row = engine.row(kernels, y, scratch);
+        let pixels = norm.iter_mut().zip(la.iter_mut().zip(lb.iter_mut()));
+        for ((n, (a, b)), ((&xx, &xy), &yy)) in pixels.zip(row.xx.iter().zip(row.xy).zip(row.yy)) {
+            *n = n.max(frobenius_sq(xx, xy, yy));
+            (*a, *b) = eigenvalues(xx, xy, yy);
+        }
+    };
+    match execution {
+        Execution::Serial => {
+            let mut scratch = RowScratch::new(width);
+            norm.chunks_mut(width)
+                .zip(la.chunks_mut(width))
+                .zip(lb.chunks_mut(width))
+                .enumerate()
+                .for_each(|item| job(&mut scratch, item));
+        }
+        Execution::Parallel => norm
+            .par_chunks_mut(width)
+            .zip(la.par_chunks_mut(width))
+            .zip(lb.par_chunks_mut(width))
+            .enumerate()
+            .with_min_len(ROWS_PER_TASK)
+            .for_each_init(|| RowScratch::new(width), job),
     }
 }
 
@@ -267,6 +368,23 @@ mod tests {
         ] {
             let o = options(style, sigmas, c, RidgePolarity::Dark);
             assert_eq!(frangi_with(&image, &o, Execution::Serial), frangi_with(&image, &o, Execution::Parallel));
+        }
+    }
+
+    #[test]
+    fn cached_eigenvalues_equal_the_two_pass_path() {
+        let image = GrayF32::from_fn(97, 61, |x, y| {
+            Luma([((x * 5 + y * 11) % 19) as f32 * 12.0 + ((x / 7 + y / 4) % 2) as f32 * 50.0])
+        });
+        for style in [KernelStyle::Kroon, KernelStyle::ZeroSum] {
+            for polarity in [RidgePolarity::Dark, RidgePolarity::Bright] {
+                let o = options(style, &[0.55, 1.5, 2.5, 4.0], StructureConstant::Auto, polarity);
+                for execution in [Execution::Serial, Execution::Parallel] {
+                    let cached = frangi_impl(&image, &o, execution, usize::MAX);
+                    assert_eq!(cached, frangi_impl(&image, &o, execution, 0), "{style:?} {polarity:?}");
+                    assert!(cached.as_raw().iter().any(|&v| v > 0.0));
+                }
+            }
         }
     }
 }
