@@ -52,8 +52,8 @@ spec:
             periodSeconds: 5
             timeoutSeconds: 2
             failureThreshold: 2
-          # Two workers; an analysis of a 40 MP upload peaks near 400 MB, a 12 MP photo far less
-          # (README, performance section).
+          # Two workers: the server's peak RSS measured 244-310 MB with 12 MP uploads, four at once
+          # (docs/performance.md, bench/load.sh); the limit leaves room for larger uploads.
           resources:
             requests:
               cpu: "2"
