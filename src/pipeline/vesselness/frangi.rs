@@ -134,12 +134,9 @@ fn frangi_impl(image: &GrayF32, options: &FrangiOptions, execution: Execution, c
                 cache_scale(&engine, k, execution, width, &mut out, &mut la, &mut lb);
                 eigen.push((la, lb));
             }
-            let max_norm = out.iter().fold(0.0f32, |m, &v| m.max(v)).sqrt();
-            out.fill(0.0);
-            let c = 0.5 * max_norm;
-            if !(c > 0.0 && c.is_finite()) {
+            let Some(c) = auto_structure_constant(&mut out) else {
                 return to_image(w, h, out);
-            }
+            };
             let measure = measure(c);
             let chunk = ROWS_PER_TASK * width;
             let job = |(i, out): (usize, &mut [f32])| {
@@ -165,12 +162,9 @@ fn frangi_impl(image: &GrayF32, options: &FrangiOptions, execution: Execution, c
                     }
                 });
             }
-            let max_norm = out.iter().fold(0.0f32, |m, &v| m.max(v)).sqrt();
-            out.fill(0.0);
-            let c = 0.5 * max_norm;
-            if !(c > 0.0 && c.is_finite()) {
+            let Some(c) = auto_structure_constant(&mut out) else {
                 return to_image(w, h, out);
-            }
+            };
             c
         }
     };
@@ -229,6 +223,15 @@ pub const CACHE_MAX_PIXELS: usize = 4 << 20;
 #[inline(always)]
 fn frobenius_sq(xx: f32, xy: f32, yy: f32) -> f32 {
     xx * xx + 2.0 * xy * xy + yy * yy
+}
+
+/// `c = ½ · max ‖H‖_F` from `max_norm_sq`, the per-pixel largest squared Frobenius norm over all
+/// scales, which is then zeroed for reuse as the output; `None` when the image is flat (no finite
+/// positive `c`), whose vesselness is all zeros.
+fn auto_structure_constant(max_norm_sq: &mut [f32]) -> Option<f32> {
+    let c = 0.5 * max_norm_sq.iter().fold(0.0f32, |m, &v| m.max(v)).sqrt();
+    max_norm_sq.fill(0.0);
+    (c > 0.0 && c.is_finite()).then_some(c)
 }
 
 /// One scale of the cached path: `norm[x] = max(norm[x], ‖H‖²_F)` and the eigenvalues into `la`, `lb`.
