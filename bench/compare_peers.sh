@@ -22,7 +22,7 @@ fi
 "$VENV/bin/pip" install --quiet scikit-image numpy opencv-python-headless
 
 cargo build --release --quiet --example bench_stages
-BIN=target/release/examples/bench_stages
+BIN="${CARGO_TARGET_DIR:-target}/release/examples/bench_stages"
 
 # The same photo at the sizes of benches/pipeline.rs (Triangle resize, JPEG quality 75).
 "$BIN" fixture tests/fixtures/original_image.jpg "$OUT/photo_384x512.jpg" 384 512

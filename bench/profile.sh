@@ -26,13 +26,13 @@ OUT=target/profile
 mkdir -p "$OUT"
 if [[ ! -f "$IMAGE" ]]; then
   cargo build --release --quiet --example bench_stages
-  target/release/examples/bench_stages fixture tests/fixtures/original_image.jpg "$IMAGE" 384 512
+  "${CARGO_TARGET_DIR:-target}/release/examples/bench_stages" fixture tests/fixtures/original_image.jpg "$IMAGE" 384 512
 fi
 echo "load: $(uptime)"
 if [[ "$TOOL" == perf ]]; then
   cargo build --release --quiet --example bench_stages
   perf record -e cpu-clock -F 2000 -o "$OUT/perf.data" -- \
-    target/release/examples/bench_stages loop "$IMAGE" --preset "$PRESET" --runs "${RUNS:-300}" 2>&1 | grep -v '^\[' || true
+    "${CARGO_TARGET_DIR:-target}/release/examples/bench_stages" loop "$IMAGE" --preset "$PRESET" --runs "${RUNS:-300}" 2>&1 | grep -v '^\[' || true
   perf report -i "$OUT/perf.data" --no-children --sort symbol --stdio 2>/dev/null \
     | grep -v '^#' | grep -v '^$' | head -30
 else

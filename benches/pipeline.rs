@@ -12,7 +12,7 @@ use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_m
 use image::imageops::FilterType;
 use image::{ImageFormat, RgbImage};
 use plantbranch::params;
-use plantbranch::pipeline::decode::{DecodeLimits, decode_image};
+use plantbranch::pipeline::decode::{DecodeLimits, decode_image, decode_image_scaled, required_long_side_px};
 use plantbranch::pipeline::{Options, analyze, branches, components, gray, hough, threshold, vesselness};
 use plantbranch::report::{build_report, encode_png};
 
@@ -113,6 +113,32 @@ fn whole_request(c: &mut Criterion) {
                     serde_json::to_vec(&report).unwrap()
                 })
             });
+            // JSON without the overlay, the JPEG decoded at the smallest DCT scale that
+            // covers the analysis size (what the service does once `analyze` takes the frame).
+            let pairs = [("preset", params::RawValue::Text(name)), ("overlay", params::RawValue::Text("none"))];
+            let options = params::options_from_pairs(pairs).unwrap();
+            let side = required_long_side_px(&options);
+            if side > 0 && 4 * side <= w.max(h) {
+                group.bench_function(BenchmarkId::new("scaled_decode_analyze_json", name), |b| {
+                    b.iter(|| {
+                        let started = std::time::Instant::now();
+                        let limits = DecodeLimits { max_pixels: 40_000_000 };
+                        let decoded = decode_image_scaled(black_box(&bytes), &limits, side).unwrap();
+                        let decode = started.elapsed();
+                        let analysis = analyze(&decoded.rgb, &options).unwrap();
+                        let png = analysis.overlay.as_ref().map(encode_png);
+                        let report = build_report(
+                            &analysis,
+                            &options,
+                            decode,
+                            decoded.orientation,
+                            png.as_deref(),
+                            started.elapsed(),
+                        );
+                        serde_json::to_vec(&report).unwrap()
+                    })
+                });
+            }
         }
         group.finish();
     }

@@ -5,10 +5,14 @@
 //! cargo run --release --example bench_stages -- stages IMAGE... [--runs 51] [--mask-dir DIR]
 //! cargo run --release --example bench_stages -- overlay IMAGE [--runs 11]   # downscale methods
 //! cargo run --release --example bench_stages -- png IMAGE [--runs 11]       # PNG settings
-//! cargo run --release --example bench_stages -- decode IMAGE [--runs 11]
+//! cargo run --release --example bench_stages -- decode IMAGE [--runs 11]       # full and DCT-scaled decode
 //! cargo run --release --example bench_stages -- fixture IN OUT.jpg WIDTH HEIGHT  # as benches/pipeline.rs
-//! cargo run --release --example bench_stages -- loop IMAGE [--runs 200] [--preset default]  # for profilers
+//! cargo run --release --example bench_stages -- loop IMAGE [--runs 200] [--preset default] [--scaled] [--pool] [--portable]  # for profilers
 //! ```
+//!
+//! `--scaled` (and the `whole_scaled` stage) runs the request path with the decode-time
+//! downscaling the service uses once `pipeline::analyze` takes the upload's frame
+//! (`decode_image_scaled` with `required_long_side_px`): same analysis and overlay sizes.
 //!
 //! `stages` runs both presets with `max_side_px = 0` (the image as given) for the stage timings, and
 //! the whole request path (decode → analysis → JSON with the overlay PNG inline) with the preset as
@@ -24,8 +28,9 @@ use image::codecs::png::{CompressionType, FilterType as PngFilter, PngEncoder};
 use image::imageops::{self, FilterType};
 use image::{GrayImage, ImageFormat};
 use plantbranch::params;
-use plantbranch::pipeline::decode::{DecodeLimits, decode_image};
+use plantbranch::pipeline::decode::{DecodeLimits, decode_image, decode_image_scaled, required_long_side_px};
 use plantbranch::pipeline::resize;
+use plantbranch::pipeline::vesselness::simd;
 use plantbranch::pipeline::{Options, analyze, branches, components, gray, hough, overlay, threshold, vesselness};
 use plantbranch::report::{build_report, encode_png};
 use serde_json::json;
@@ -107,7 +112,22 @@ fn stages(path: &Path, runs: usize, mask_dir: Option<&Path>) {
         emit(&name, preset, "analyze", t, runs, json!({"count": analysis.branches.len()}));
         let t = median_ms(runs, || whole_request(&bytes, &shipped));
         emit(&name, preset, "whole", t, runs, json!({"json_bytes": whole_request(&bytes, &shipped).len()}));
+        let t = median_ms(runs, || whole_request_scaled(&bytes, &shipped));
+        emit(&name, preset, "whole_scaled", t, runs, json!({"max_side_px": shipped.max_side_px}));
     }
+}
+
+/// [`whole_request`] with decode-time downscaling: the JPEG decoded at the smallest DCT scale that
+/// still covers the analysis and overlay sizes. The coordinates stay in the decoded frame here
+/// (mapping them to the upload's is `pipeline::analyze`'s job); sizes and work are the service's.
+fn whole_request_scaled(bytes: &[u8], options: &Options) -> Vec<u8> {
+    let started = Instant::now();
+    let decoded = decode_image_scaled(bytes, &LIMITS, required_long_side_px(options)).unwrap();
+    let decode = started.elapsed();
+    let analysis = analyze(&decoded.rgb, options).unwrap();
+    let png = analysis.overlay.as_ref().map(encode_png);
+    let report = build_report(&analysis, options, decode, decoded.orientation, png.as_deref(), started.elapsed());
+    serde_json::to_vec(&report).unwrap()
 }
 
 /// decode → analysis → JSON with the overlay PNG inline, as `POST /v1/analyze` does.
@@ -173,6 +193,10 @@ fn png_settings(path: &Path, runs: usize) {
             if matches!(c, CompressionType::Uncompressed) && fname != "NoFilter" {
                 continue;
             }
+            // PNG_ONLY=Fast_Paeth runs one setting (e.g. under callgrind).
+            if std::env::var("PNG_ONLY").is_ok_and(|only| only != format!("{cn}_{fname}")) {
+                continue;
+            }
             let t = median_ms(runs, || encode(c, f));
             let bytes = encode(c, f).len();
             emit(&name, "-", &format!("png_{cn}_{fname}"), t, runs, json!({"bytes": bytes}));
@@ -184,8 +208,33 @@ fn decode_only(path: &Path, runs: usize) {
     let bytes = std::fs::read(path).expect("readable image");
     let d = decode_image(&bytes, &LIMITS).expect("decodable image");
     let (w, h) = d.rgb.dimensions();
+    let name = format!("{w}x{h}");
     let t = median_ms(runs, || decode_image(&bytes, &LIMITS).unwrap());
-    emit(&format!("{w}x{h}"), "-", "decode", t, runs, json!({"bytes": bytes.len()}));
+    emit(&name, "-", "decode", t, runs, json!({"bytes": bytes.len()}));
+    // DCT-scaled decodes, and how far their area downscale is from the full decode's.
+    for side in [1600u32, 512] {
+        let scaled = decode_image_scaled(&bytes, &LIMITS, side).unwrap();
+        let t = median_ms(runs, || decode_image_scaled(&bytes, &LIMITS, side).unwrap());
+        let (sw, sh) = scaled.rgb.dimensions();
+        let Some((nw, nh)) = resize::fit_within(w, h, side) else { continue };
+        let a = resize::downscale_area(&d.rgb, nw, nh);
+        let b = resize::downscale_area(&scaled.rgb, nw, nh);
+        let diffs: Vec<u8> = a.as_raw().iter().zip(b.as_raw()).map(|(&x, &y)| x.abs_diff(y)).collect();
+        let mean = diffs.iter().map(|&d| f64::from(d)).sum::<f64>() / diffs.len() as f64;
+        let max = diffs.iter().copied().max().unwrap_or(0);
+        let t_area = median_ms(runs, || resize::downscale_area(&scaled.rgb, nw, nh));
+        let t_area_full = median_ms(runs, || resize::downscale_area(&d.rgb, nw, nh));
+        emit(
+            &name,
+            "-",
+            &format!("decode_scaled_for_{side}"),
+            t,
+            runs,
+            json!({"decoded": format!("{sw}x{sh}"), "to": format!("{nw}x{nh}"),
+                   "mean_abs_diff_vs_full": (mean * 1e4).round() / 1e4, "max_abs_diff_vs_full": max,
+                   "area_ms_from_scaled": t_area, "area_ms_from_full": t_area_full}),
+        );
+    }
 }
 
 fn main() {
@@ -199,6 +248,9 @@ fn main() {
     let runs: Option<usize> = take("--runs").map(|r| r.parse().expect("--runs N"));
     let mask_dir = take("--mask-dir").map(PathBuf::from);
     let preset = take("--preset").unwrap_or_else(|| "default".into());
+    let scaled = args.iter().position(|a| a == "--scaled").map(|i| args.remove(i)).is_some();
+    let portable = args.iter().position(|a| a == "--portable").map(|i| args.remove(i)).is_some();
+    let pool = args.iter().position(|a| a == "--pool").map(|i| args.remove(i)).is_some();
     if args.first().map(String::as_str) == Some("fixture") {
         let [_, input, output, w, h] = &args[..] else {
             eprintln!("usage: bench_stages fixture IN OUT.jpg WIDTH HEIGHT");
@@ -228,8 +280,23 @@ fn main() {
                 let options = params::options_from_pairs([("preset", params::RawValue::Text(&preset))]).unwrap();
                 let t = Instant::now();
                 let n = runs.unwrap_or(200);
-                for _ in 0..n {
-                    black_box(whole_request(&bytes, &options));
+                let requests = || {
+                    for _ in 0..n {
+                        black_box(if scaled {
+                            whole_request_scaled(&bytes, &options)
+                        } else {
+                            whole_request(&bytes, &options)
+                        });
+                    }
+                };
+                // --pool: run as one job on a 1-thread rayon pool, as the service does (the stages
+                // then run serially); --portable (implies --pool): the baseline-ISA build of the
+                // dispatched loops instead of AVX2.
+                if pool || portable {
+                    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("a thread");
+                    pool.install(|| if portable { simd::with_portable_code(requests) } else { requests() });
+                } else {
+                    requests();
                 }
                 eprintln!("{n} requests, {:.3} ms each", t.elapsed().as_secs_f64() * 1e3 / n as f64);
             }

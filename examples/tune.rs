@@ -34,6 +34,8 @@ fn main() -> Result<(), String> {
         let mut pairs = vec![("preset", RawValue::Text(&args.base))];
         for item in v.split(';').filter(|s| !s.trim().is_empty()) {
             let (k, val) = item.split_once('=').ok_or_else(|| format!("`{item}` is not KEY=VALUE"))?;
+            // A later value of a key replaces an earlier one, so variants can share a prefix.
+            pairs.retain(|(key, _)| *key != k.trim());
             pairs.push((k.trim(), RawValue::Text(val)));
         }
         presets.push(options_from_pairs(pairs).map_err(|e| e.to_string())?);

@@ -17,4 +17,10 @@ if [ ! -d tests/browser/node_modules/playwright-core ]; then
     npm ci --prefix tests/browser --no-audit --no-fund
 fi
 
+# The running service fuzzed against its OpenAPI document (schemathesis, PyPI, in a venv).
+./scripts/schemathesis.sh
+
 cargo test --locked --all-targets "$@"
+
+# Bounded cargo-fuzz runs of decode+analyze and of parameter parsing (needs nightly; skipped without).
+FUZZ_SECONDS="${FUZZ_SECONDS:-30}" ./scripts/fuzz.sh

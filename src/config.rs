@@ -33,6 +33,12 @@ pub struct ServeArgs {
     #[arg(long, env = "PLANTBRANCH_TIMEOUT_MS", default_value_t = 30_000,
           value_parser = clap::value_parser!(u64).range(1..))]
     pub timeout_ms: u64,
+    /// Longest the upload of one request body may take, milliseconds (then 408 and the connection is
+    /// closed): a client trickling bytes holds no memory or analysis slot beyond it. The default
+    /// leaves a 12 MP photo (~5 MB) a minute on a ~1 Mbit/s field uplink.
+    #[arg(long, env = "PLANTBRANCH_BODY_TIMEOUT_MS", default_value_t = 60_000,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub body_timeout_ms: u64,
     /// Log line format: `text` for people, `json` for log collectors. Filter with `RUST_LOG`.
     #[arg(long, env = "PLANTBRANCH_LOG_FORMAT", value_enum, default_value_t = LogFormat::Text)]
     pub log_format: LogFormat,
@@ -177,6 +183,8 @@ pub struct LimitsConfig {
     pub max_pixels: u64,
     /// Longest an analysis may take, queueing included.
     pub timeout: Duration,
+    /// Longest the request body's upload may take.
+    pub body_timeout: Duration,
 }
 
 /// The CPU pool and its admission queue.
@@ -208,6 +216,7 @@ impl From<ServeArgs> for Config {
                 max_body_bytes: args.max_body_bytes,
                 max_pixels: args.max_pixels,
                 timeout: Duration::from_millis(args.timeout_ms),
+                body_timeout: Duration::from_millis(args.body_timeout_ms),
             },
             pool: PoolConfig { workers, queue },
             log: LogConfig { format: args.log_format },
@@ -227,6 +236,7 @@ impl Default for Config {
             workers: None,
             queue: None,
             timeout_ms: 30_000,
+            body_timeout_ms: 60_000,
             log_format: LogFormat::Text,
             cors_origins: CorsOrigins::Disabled,
             api_keys: ApiKeys::default(),
@@ -258,6 +268,7 @@ mod tests {
         assert_eq!(default.limits.max_body_bytes, 20 << 20);
         assert_eq!(default.limits.max_pixels, 40_000_000);
         assert_eq!(default.limits.timeout, Duration::from_secs(30));
+        assert_eq!(default.limits.body_timeout, Duration::from_secs(60));
         assert_eq!(default.pool.queue, 2 * default.pool.workers);
     }
 
@@ -273,14 +284,18 @@ mod tests {
             "0",
             "--timeout-ms",
             "5",
+            "--body-timeout-ms",
+            "250",
             "--log-format",
             "json",
         ]);
         let c = Config::from(args.serve);
         assert_eq!(c.pool, PoolConfig { workers: 3, queue: 0 });
         assert_eq!(c.limits.timeout, Duration::from_millis(5));
+        assert_eq!(c.limits.body_timeout, Duration::from_millis(250));
         assert_eq!(c.log.format, LogFormat::Json);
         assert!(Probe::try_parse_from(["plantbranch", "--workers", "0"]).is_err());
+        assert!(Probe::try_parse_from(["plantbranch", "--body-timeout-ms", "0"]).is_err());
     }
 
     #[test]

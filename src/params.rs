@@ -9,10 +9,10 @@ use serde_json::{Map, Value, json};
 use crate::pipeline::definitions::RidgePolarity;
 use crate::pipeline::threshold::ThresholdMethod;
 use crate::pipeline::vesselness::StructureConstant;
-use crate::pipeline::{MAX_SIGMAS, Options, OverlayMode, PipelineError, Preset};
+use crate::pipeline::{LineSearch, MAX_SIGMAS, Options, OverlayMode, PipelineError, Preset};
 
 /// Every accepted key, in the order [`echo`] lists them.
-pub const KEYS: [&str; 22] = [
+pub const KEYS: [&str; 26] = [
     "preset",
     "sigmas",
     "beta",
@@ -22,8 +22,11 @@ pub const KEYS: [&str; 22] = [
     "min_area_px",
     "theta_step_deg",
     "rho_step_px",
+    "line_search",
     "num_peaks",
     "peak_threshold",
+    "min_votes",
+    "erase_px",
     "fill_gap_px",
     "min_length_px",
     "merge_angle_deg",
@@ -32,6 +35,7 @@ pub const KEYS: [&str; 22] = [
     "min_coverage",
     "collinear_px",
     "min_plant_colour",
+    "attach_px",
     "max_side_px",
     "overlay",
     "overlay_max_side_px",
@@ -174,6 +178,15 @@ fn apply(o: &mut Options, key: &str, v: &RawValue) -> Result<(), PipelineError> 
         "min_area_px" => o.size_filter.min_area_px = integer(key, v, 0, u64::from(u32::MAX), "an integer ≥ 0")? as u32,
         "theta_step_deg" => o.hough.theta_step_deg = number(key, v, "a number in [0.1, 10]")?,
         "rho_step_px" => o.hough.rho_step_px = number(key, v, "a number in [0.1, 10]")?,
+        "line_search" => {
+            o.line_search = match v.text().as_deref() {
+                Some("peaks") => LineSearch::Peaks,
+                Some("progressive") => LineSearch::Progressive,
+                _ => return Err(PipelineError::invalid(key, v.shown(), "`peaks` or `progressive`")),
+            }
+        }
+        "min_votes" => o.progressive.min_votes = integer(key, v, 1, 100_000, "an integer in [1, 100000]")? as u32,
+        "erase_px" => o.progressive.erase_px = number(key, v, "a number in [0, 64]")?,
         "num_peaks" => o.peaks.num_peaks = integer(key, v, 1, 1000, "an integer in [1, 1000]")? as usize,
         "peak_threshold" => o.peaks.threshold_ratio = number(key, v, "a number in (0, 1]")?,
         "fill_gap_px" => o.segments.fill_gap_px = number(key, v, NON_NEG)?,
@@ -184,6 +197,7 @@ fn apply(o: &mut Options, key: &str, v: &RawValue) -> Result<(), PipelineError> 
         "min_coverage" => o.branches.min_coverage = number(key, v, "a number in [0, 1]")?,
         "collinear_px" => o.branches.collinear_px = number(key, v, NON_NEG)?,
         "min_plant_colour" => o.colour.min_plant_fraction = number(key, v, "a number in [0, 1]")?,
+        "attach_px" => o.tree.attach_px = number(key, v, "a number in [0, 256]")?,
         "max_side_px" => {
             o.max_side_px = integer(key, v, 0, u64::from(u32::MAX), "0 (never downscale) or an integer ≥ 64")? as u32
         }
@@ -202,16 +216,18 @@ fn apply(o: &mut Options, key: &str, v: &RawValue) -> Result<(), PipelineError> 
 
 /// The effective values of every key, as the response's `params` object.
 pub fn echo(o: &Options) -> Map<String, Value> {
-    let round = |v: f64| (v * 1e6).round() / 1e6;
+    // An f32 as the shortest decimal that reads back as it (0.55, not 0.550000011920929): exact, so
+    // the echo is accepted again as the same value (rounding to decimals turned 1e-30 into 0).
+    let round = |v: f32| v.to_string().parse::<f64>().unwrap_or(f64::from(v));
     let mut m = Map::new();
     m.insert("preset".into(), json!(o.preset.as_str()));
-    m.insert("sigmas".into(), json!(o.frangi.sigmas.iter().map(|&s| round(f64::from(s))).collect::<Vec<_>>()));
-    m.insert("beta".into(), json!(round(f64::from(o.frangi.beta))));
+    m.insert("sigmas".into(), json!(o.frangi.sigmas.iter().map(|&s| round(s)).collect::<Vec<_>>()));
+    m.insert("beta".into(), json!(round(o.frangi.beta)));
     m.insert(
         "c".into(),
         match o.frangi.c {
             StructureConstant::Auto => json!("auto"),
-            StructureConstant::Fixed(c) => json!(round(f64::from(c))),
+            StructureConstant::Fixed(c) => json!(round(c)),
         },
     );
     m.insert("ridges".into(), json!(o.frangi.polarity.as_str()));
@@ -219,14 +235,17 @@ pub fn echo(o: &Options) -> Map<String, Value> {
         "threshold".into(),
         match o.threshold {
             ThresholdMethod::Otsu => json!("otsu"),
-            ThresholdMethod::Fixed(t) => json!(round(f64::from(t))),
+            ThresholdMethod::Fixed(t) => json!(round(t)),
         },
     );
     m.insert("min_area_px".into(), json!(o.size_filter.min_area_px));
     m.insert("theta_step_deg".into(), json!(o.hough.theta_step_deg));
     m.insert("rho_step_px".into(), json!(o.hough.rho_step_px));
+    m.insert("line_search".into(), json!(o.line_search.as_str()));
     m.insert("num_peaks".into(), json!(o.peaks.num_peaks));
     m.insert("peak_threshold".into(), json!(o.peaks.threshold_ratio));
+    m.insert("min_votes".into(), json!(o.progressive.min_votes));
+    m.insert("erase_px".into(), json!(o.progressive.erase_px));
     m.insert("fill_gap_px".into(), json!(o.segments.fill_gap_px));
     m.insert("min_length_px".into(), json!(o.segments.min_length_px));
     m.insert("merge_angle_deg".into(), json!(o.branches.merge_angle_deg));
@@ -235,6 +254,7 @@ pub fn echo(o: &Options) -> Map<String, Value> {
     m.insert("min_coverage".into(), json!(o.branches.min_coverage));
     m.insert("collinear_px".into(), json!(o.branches.collinear_px));
     m.insert("min_plant_colour".into(), json!(o.colour.min_plant_fraction));
+    m.insert("attach_px".into(), json!(o.tree.attach_px));
     m.insert("max_side_px".into(), json!(o.max_side_px));
     m.insert(
         "overlay".into(),
@@ -259,6 +279,16 @@ mod tests {
         match r {
             Err(PipelineError::InvalidParameter { name, .. }) => name,
             other => panic!("expected an invalid parameter, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn echo_of_tiny_values_is_accepted_again() {
+        // Found by fuzz/parse_params: the echo used to round to 6 decimals, turning these into 0.
+        for (key, value) in [("beta", "1e-30"), ("sigmas", "1e-7"), ("c", "3e-9")] {
+            let o = text(&[(key, value)]).unwrap();
+            let again = options_from_json(&Value::Object(echo(&o))).unwrap();
+            assert_eq!(again, o, "{key} = {value}");
         }
     }
 

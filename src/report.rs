@@ -106,9 +106,13 @@ fn round3(v: f64) -> f64 {
 }
 
 /// Encodes an overlay as PNG with fast compression (DESIGN.md §2: size and time matter on tablets).
+///
+/// Filter `Paeth` on every row rather than `Adaptive` (which tries all five filters per row and
+/// keeps the best): on photo overlays it gives the same size (+0.2 %) for a third less work
+/// (docs/performance.md, PNG encoding).
 pub fn encode_png(image: &RgbImage) -> Vec<u8> {
     let mut out = Vec::new();
-    let encoder = PngEncoder::new_with_quality(Cursor::new(&mut out), CompressionType::Fast, FilterType::Adaptive);
+    let encoder = PngEncoder::new_with_quality(Cursor::new(&mut out), CompressionType::Fast, FilterType::Paeth);
     image.write_with_encoder(encoder).expect("PNG encoding into memory cannot fail");
     out
 }

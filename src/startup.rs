@@ -73,6 +73,7 @@ pub async fn run(
         max_body_bytes = config.limits.max_body_bytes,
         max_pixels = config.limits.max_pixels,
         timeout_ms = config.limits.timeout.as_millis() as u64,
+        body_timeout_ms = config.limits.body_timeout.as_millis() as u64,
         api_keys = if config.api_keys.is_enabled() { "required" } else { "off" },
         cors = ?config.cors,
         "listening"

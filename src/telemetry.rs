@@ -44,6 +44,8 @@ pub enum Rejection {
     Timeout,
     /// The body exceeded the limit.
     BodyTooLarge,
+    /// The body did not arrive within the body timeout.
+    BodyTimeout,
 }
 
 impl Rejection {
@@ -52,6 +54,7 @@ impl Rejection {
             Rejection::Overloaded => "overloaded",
             Rejection::Timeout => "timeout",
             Rejection::BodyTooLarge => "body_too_large",
+            Rejection::BodyTimeout => "body_timeout",
         }
     }
 }
@@ -91,7 +94,7 @@ impl Metrics {
             describe_counter!("plantbranch_rejected_total", "Requests refused, by reason");
             gauge!("plantbranch_queue_depth").set(0.0);
             // Every reason from the start, so rates work before the first refusal.
-            for reason in [Rejection::Overloaded, Rejection::Timeout, Rejection::BodyTooLarge] {
+            for reason in [Rejection::Overloaded, Rejection::Timeout, Rejection::BodyTooLarge, Rejection::BodyTimeout] {
                 counter!("plantbranch_rejected_total", "reason" => reason.as_str()).increment(0);
             }
         });

@@ -30,12 +30,12 @@ struct Floors {
 }
 
 const DEFAULT_FLOORS: Floors = Floors {
-    exact_count_rate: 0.28,        // measured 0.333
-    mean_detection_pct: 80.0,      // measured 85.6
-    precision: 0.85,               // measured 0.900
-    recall: 0.75,                  // measured 0.803
-    illumination_stability: 0.78,  // measured 0.833
-    max_mean_abs_count_error: 1.3, // measured 1.03
+    exact_count_rate: 0.75,         // measured 0.806
+    mean_detection_pct: 92.0,       // measured 97.2
+    precision: 0.95,                // measured 1.000
+    recall: 0.92,                   // measured 0.970
+    illumination_stability: 0.86,   // measured 0.917
+    max_mean_abs_count_error: 0.45, // measured 0.19
 };
 
 #[test]

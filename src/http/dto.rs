@@ -116,12 +116,22 @@ pub struct AnalyzeParams {
     /// Hough distance resolution, pixels in [0.1, 10].
     #[schema(nullable = false, minimum = 0.1, maximum = 10)]
     rho_step_px: Option<f64>,
-    /// Most Hough peaks taken, integer in [1, 1000].
+    /// How lines are picked: `peaks` (MATLAB houghpeaks, the paper) or `progressive` (the
+    /// strongest line, its pixels erased, again).
+    #[schema(nullable = false, pattern = "^(peaks|progressive)$")]
+    line_search: Option<String>,
+    /// Most Hough peaks (lines, with `progressive`) taken, integer in [1, 1000].
     #[schema(nullable = false, minimum = 1, maximum = 1000)]
     num_peaks: Option<u32>,
-    /// Peaks need votes ≥ this × the accumulator maximum, in (0, 1].
+    /// `peaks`: peaks need votes ≥ this × the accumulator maximum, in (0, 1].
     #[schema(nullable = false, exclusive_minimum = 0, maximum = 1)]
     peak_threshold: Option<f64>,
+    /// `progressive`: a line needs at least this many votes (pixels), integer in [1, 100000].
+    #[schema(nullable = false, minimum = 1, maximum = 100000)]
+    min_votes: Option<u32>,
+    /// `progressive`: pixels within this distance of an accepted segment are erased, in [0, 64].
+    #[schema(nullable = false, minimum = 0, maximum = 64)]
+    erase_px: Option<f64>,
     /// Gaps up to this many pixels are bridged within a segment, ≥ 0.
     #[schema(nullable = false, minimum = 0)]
     fill_gap_px: Option<f64>,
@@ -149,6 +159,10 @@ pub struct AnalyzeParams {
     /// brown), in [0, 1] (0 keeps every branch).
     #[schema(nullable = false, minimum = 0, maximum = 1)]
     min_plant_colour: Option<f64>,
+    /// A branch is kept only if it grows from the stem's tree: its base within this distance of
+    /// a branch of it, pixels in [0, 256] (0 = off).
+    #[schema(nullable = false, minimum = 0, maximum = 256)]
+    attach_px: Option<f64>,
     /// Analyse a copy whose longest side is at most this; 0 = never downscale, else ≥ 64.
     #[schema(nullable = false, minimum = 0)]
     max_side_px: Option<u32>,
@@ -188,10 +202,16 @@ pub struct AnalyzeQuery {
     theta_step_deg: Option<f64>,
     /// Hough distance resolution, pixels in [0.1, 10].
     rho_step_px: Option<f64>,
-    /// Most Hough peaks, integer in [1, 1000].
+    /// `peaks` or `progressive`.
+    line_search: Option<String>,
+    /// Most Hough peaks (progressive: lines), integer in [1, 1000].
     num_peaks: Option<u32>,
-    /// Peak votes ≥ this × the maximum, in (0, 1].
+    /// Peak votes ≥ this × the maximum, in (0, 1] (`peaks`).
     peak_threshold: Option<f64>,
+    /// Least votes of a line, integer in [1, 100000] (`progressive`).
+    min_votes: Option<u32>,
+    /// Erase distance around an accepted segment, pixels in [0, 64] (`progressive`).
+    erase_px: Option<f64>,
     /// houghlines FillGap, pixels ≥ 0.
     fill_gap_px: Option<f64>,
     /// houghlines MinLength, pixels ≥ 0.
@@ -208,6 +228,8 @@ pub struct AnalyzeQuery {
     collinear_px: Option<f64>,
     /// Least plant-coloured share of a branch's length, in [0, 1].
     min_plant_colour: Option<f64>,
+    /// Attachment distance of a branch's base to the stem's tree, pixels in [0, 256] (0 = off).
+    attach_px: Option<f64>,
     /// Analysis size: 0 = never downscale, else ≥ 64.
     max_side_px: Option<u32>,
     /// `inline` or `none`.

@@ -50,6 +50,8 @@ pub enum ApiError {
         /// The limit, bytes.
         limit: usize,
     },
+    /// The body did not arrive within the body timeout; the connection is closed.
+    RequestTimeout(String),
     /// Not an image content type, no `image` part, or bytes that are no supported image.
     UnsupportedMediaType(String),
     /// No representation the `Accept` header allows.
@@ -81,6 +83,7 @@ impl ApiError {
         match self {
             ApiError::InvalidParameter(_) | ApiError::InvalidRequest(_) => StatusCode::BAD_REQUEST,
             ApiError::Unauthorized(_) => StatusCode::UNAUTHORIZED,
+            ApiError::RequestTimeout(_) => StatusCode::REQUEST_TIMEOUT,
             ApiError::BodyTooLarge { .. } => StatusCode::PAYLOAD_TOO_LARGE,
             ApiError::UnsupportedMediaType(_) => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             ApiError::NotAcceptable(_) => StatusCode::NOT_ACCEPTABLE,
@@ -99,6 +102,7 @@ impl ApiError {
             ApiError::InvalidParameter(_) => ("invalid-parameter", "Invalid parameter"),
             ApiError::InvalidRequest(_) => ("invalid-request", "Invalid request"),
             ApiError::Unauthorized(_) => ("unauthorized", "Unauthorized"),
+            ApiError::RequestTimeout(_) => ("request-timeout", "Request timeout"),
             ApiError::BodyTooLarge { .. } => ("body-too-large", "Request body too large"),
             ApiError::UnsupportedMediaType(_) => ("unsupported-media-type", "Unsupported media type"),
             ApiError::NotAcceptable(_) => ("not-acceptable", "Not acceptable"),
@@ -118,6 +122,7 @@ impl ApiError {
             ApiError::InvalidParameter(d)
             | ApiError::InvalidRequest(d)
             | ApiError::Unauthorized(d)
+            | ApiError::RequestTimeout(d)
             | ApiError::UnsupportedMediaType(d)
             | ApiError::NotAcceptable(d)
             | ApiError::ImageTooLarge(d)
@@ -150,6 +155,7 @@ impl ApiError {
     pub fn from_status(status: StatusCode, detail: String, body_limit: usize) -> ApiError {
         match status {
             StatusCode::UNAUTHORIZED => ApiError::Unauthorized(detail),
+            StatusCode::REQUEST_TIMEOUT => ApiError::RequestTimeout(detail),
             StatusCode::PAYLOAD_TOO_LARGE => ApiError::BodyTooLarge { limit: body_limit },
             StatusCode::UNSUPPORTED_MEDIA_TYPE => ApiError::UnsupportedMediaType(detail),
             StatusCode::NOT_FOUND => ApiError::NotFound(detail),
@@ -188,6 +194,10 @@ impl IntoResponse for ApiError {
         match self {
             ApiError::Overloaded { retry_after_s } => {
                 response.headers_mut().insert(header::RETRY_AFTER, HeaderValue::from(retry_after_s));
+            }
+            // RFC 9110 §15.5.9: the rest of the body is not read, so the connection cannot be reused.
+            ApiError::RequestTimeout(_) => {
+                response.headers_mut().insert(header::CONNECTION, HeaderValue::from_static("close"));
             }
             // RFC 6750 §3: the scheme a client must use.
             ApiError::Unauthorized(_) => {

@@ -14,9 +14,30 @@ use crate::pipeline::Options;
 /// add of their own (skipped); more is a 400.
 pub const MAX_PARTS: usize = 8;
 
-/// Reads and validates one analysis request; `max_body_bytes` is the body limit (also enforced
-/// while streaming by axum's `DefaultBodyLimit`).
-pub async fn read_analyze_request(req: Request, max_body_bytes: usize) -> Result<AnalyzeRequest, ApiError> {
+/// What an analysis request's headers and query string say, checked before its body is read.
+#[derive(Debug, Clone)]
+pub struct AnalyzeHead {
+    /// The answer's form, from `Accept`.
+    pub representation: Representation,
+    /// `key=value` pairs of the query string, in order (validated with the body's `params`).
+    pub query: Vec<(String, String)>,
+    /// How the body carries the image.
+    pub body: BodyKind,
+}
+
+/// How the body of `POST /v1/analyze` carries the image.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BodyKind {
+    /// `multipart/form-data`: an `image` part and an optional `params` part.
+    Multipart,
+    /// The image itself, with an `image/*` content type.
+    Raw,
+}
+
+/// Checks what can be checked without reading the body: `Accept` (406), a declared
+/// `Content-Length` over `max_body_bytes` (413), the query string's syntax (400) and the
+/// content type (415).
+pub fn read_analyze_head(req: &Request, max_body_bytes: usize) -> Result<AnalyzeHead, ApiError> {
     let representation = negotiate(req.headers())?;
     if content_length(req.headers()).is_some_and(|n| n > max_body_bytes as u64) {
         return Err(ApiError::BodyTooLarge { limit: max_body_bytes });
@@ -29,10 +50,9 @@ pub async fn read_analyze_request(req: Request, max_body_bytes: usize) -> Result
             pairs
         }
     };
-    let media_type = media_type(req.headers());
-    let (image, json) = match media_type.as_deref() {
-        Some("multipart/form-data") => read_multipart(req, max_body_bytes).await?,
-        Some(m) if m.starts_with("image/") => (read_raw(req, max_body_bytes).await?, None),
+    let body = match media_type(req.headers()).as_deref() {
+        Some("multipart/form-data") => BodyKind::Multipart,
+        Some(m) if m.starts_with("image/") => BodyKind::Raw,
         Some(other) => {
             return Err(ApiError::UnsupportedMediaType(format!(
                 "`Content-Type: {other}` is not accepted; send multipart/form-data with an `image` part, or the image itself with an image/* type"
@@ -45,8 +65,22 @@ pub async fn read_analyze_request(req: Request, max_body_bytes: usize) -> Result
             ));
         }
     };
-    let options = Options::try_from(&RawParams { query, json })?;
-    Ok(AnalyzeRequest { image, options, representation })
+    Ok(AnalyzeHead { representation, query, body })
+}
+
+/// Reads the body `head` describes (at most `max_body_bytes`, also enforced while streaming by
+/// axum's `DefaultBodyLimit`) and validates every parameter, query and `params` part together.
+pub async fn read_analyze_body(
+    req: Request,
+    head: AnalyzeHead,
+    max_body_bytes: usize,
+) -> Result<AnalyzeRequest, ApiError> {
+    let (image, json) = match head.body {
+        BodyKind::Multipart => read_multipart(req, max_body_bytes).await?,
+        BodyKind::Raw => (read_raw(req, max_body_bytes).await?, None),
+    };
+    let options = Options::try_from(&RawParams { query: head.query, json })?;
+    Ok(AnalyzeRequest { image, options, representation: head.representation })
 }
 
 /// The media type of `Content-Type`, lower case, without parameters.

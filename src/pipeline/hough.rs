@@ -135,6 +135,18 @@ fn cos_sin(theta_deg: f64) -> (f64, f64) {
     (radians.cos(), radians.sin())
 }
 
+/// `(cos θ, sin θ)` of each of `acc`'s θ columns, as the transform computes them.
+pub(super) fn trig_table(acc: &Accumulator) -> Vec<(f64, f64)> {
+    acc.thetas_deg.iter().map(|&t| cos_sin(t)).collect()
+}
+
+/// The 0-based ρ bin of `acc` that a pixel at normal distance `rho` votes in (module doc, *Binning*),
+/// the bin [`hough_transform`] counts it in.
+pub(super) fn rho_bin_index(acc: &Accumulator, rho: f64) -> usize {
+    let (rho_first, slope) = rho_binning(&acc.rhos_px);
+    floor_to_u32(rho_bin_f64(rho, rho_first, slope)) as usize
+}
+
 /// `⌊v⌋` for `0 ≤ v < 2³¹`, in a form that vectorises on baseline x86-64.
 ///
 /// A saturating `v as u32` compiles to one scalar conversion per lane there and kept the voting
@@ -365,14 +377,6 @@ pub struct HoughSegment {
 pub fn extract_segments(mask: &Mask, acc: &Accumulator, peaks: &[Peak], options: &SegmentOptions) -> Vec<HoughSegment> {
     let foreground = foreground_pixels(mask);
     let (rho_first, slope) = rho_binning(&acc.rhos_px);
-    let fill_gap_sq = options.fill_gap_px * options.fill_gap_px;
-    let min_length_sq = options.min_length_px * options.min_length_px;
-    let distance_sq = |a: [u32; 2], b: [u32; 2]| {
-        let dx = f64::from(a[0]) - f64::from(b[0]);
-        let dy = f64::from(a[1]) - f64::from(b[1]);
-        dx * dx + dy * dy
-    };
-
     let mut segments = Vec::new();
     let mut on_line: Vec<[u32; 2]> = Vec::new();
     for peak in peaks {
@@ -384,41 +388,87 @@ pub fn extract_segments(mask: &Mask, acc: &Accumulator, peaks: &[Peak], options:
             let bin = rho_bin_f64(f64::from(x) * cos_t + f64::from(y) * sin_t, rho_first, slope);
             bin >= 0.0 && bin.floor() == peak.rho_index as f64
         }));
-        if on_line.is_empty() {
-            continue;
-        }
-
-        let span = |axis: usize| {
-            let (lo, hi) = on_line.iter().fold((u32::MAX, 0), |(lo, hi), p| (lo.min(p[axis]), hi.max(p[axis])));
-            hi - lo
-        };
-        if span(1) > span(0) {
-            on_line.sort_unstable_by_key(|&[x, y]| (y, x));
-        } else {
-            on_line.sort_unstable_by_key(|&[x, y]| (x, y));
-        }
-
-        let mut first = 0;
-        for i in 1..=on_line.len() {
-            if i < on_line.len() && distance_sq(on_line[i - 1], on_line[i]) <= fill_gap_sq {
-                continue;
-            }
-            let piece = &on_line[first..i];
-            let (start, end) = (piece[0], piece[piece.len() - 1]);
-            if distance_sq(start, end) >= min_length_sq {
-                segments.push(HoughSegment {
-                    start,
-                    end,
-                    theta_deg,
-                    rho_px,
-                    votes: peak.votes,
-                    pixels: piece.to_vec(),
-                });
-            }
-            first = i;
-        }
+        split_into_segments(&mut on_line, theta_deg, rho_px, peak.votes, options, &mut segments);
     }
     segments
+}
+
+/// `houghlines`' second half for one peak: sorts `on_line` (the bin's pixels) along the line and
+/// appends its pieces of at least `min_length_px` to `out` (see [`extract_segments`]).
+pub(super) fn split_into_segments(
+    on_line: &mut [[u32; 2]],
+    theta_deg: f64,
+    rho_px: f64,
+    votes: u32,
+    options: &SegmentOptions,
+    out: &mut Vec<HoughSegment>,
+) {
+    if on_line.is_empty() {
+        return;
+    }
+    let fill_gap_sq = options.fill_gap_px * options.fill_gap_px;
+    let min_length_sq = options.min_length_px * options.min_length_px;
+    let distance_sq = |a: [u32; 2], b: [u32; 2]| {
+        let dx = f64::from(a[0]) - f64::from(b[0]);
+        let dy = f64::from(a[1]) - f64::from(b[1]);
+        dx * dx + dy * dy
+    };
+    let span = |axis: usize| {
+        let (lo, hi) = on_line.iter().fold((u32::MAX, 0), |(lo, hi), p| (lo.min(p[axis]), hi.max(p[axis])));
+        hi - lo
+    };
+    if span(1) > span(0) {
+        on_line.sort_unstable_by_key(|&[x, y]| (y, x));
+    } else {
+        on_line.sort_unstable_by_key(|&[x, y]| (x, y));
+    }
+    let mut first = 0;
+    for i in 1..=on_line.len() {
+        if i < on_line.len() && distance_sq(on_line[i - 1], on_line[i]) <= fill_gap_sq {
+            continue;
+        }
+        let piece = &on_line[first..i];
+        let (start, end) = (piece[0], piece[piece.len() - 1]);
+        if distance_sq(start, end) >= min_length_sq {
+            out.push(HoughSegment { start, end, theta_deg, rho_px, votes, pixels: piece.to_vec() });
+        }
+        first = i;
+    }
+}
+
+/// The foreground pixels of `mask` in `peak`'s bin — the pixels [`extract_segments`] collects for
+/// it — found by walking the line instead of scanning the mask: a pixel in the bin lies within half
+/// a ρ step of the line, so only a few pixels either side of it per step are looked at.
+pub(super) fn pixels_in_bin(mask: &Mask, acc: &Accumulator, peak: &Peak, out: &mut Vec<[u32; 2]>) {
+    out.clear();
+    let (width, height) = mask.dimensions();
+    if width == 0 || height == 0 {
+        return;
+    }
+    let (rho_first, slope) = rho_binning(&acc.rhos_px);
+    let rho_px = acc.rhos_px[peak.rho_index];
+    let (cos_t, sin_t) = cos_sin(acc.thetas_deg[peak.theta_index]);
+    let rho_step = if acc.rhos_px.len() > 1 { acc.rhos_px[1] - acc.rhos_px[0] } else { 1.0 };
+    let in_bin = |x: u32, y: u32| {
+        let bin = rho_bin_f64(f64::from(x) * cos_t + f64::from(y) * sin_t, rho_first, slope);
+        bin >= 0.0 && bin.floor() == peak.rho_index as f64
+    };
+    // Walk the axis the line runs along most; across it, the bin is at most this wide either side.
+    let along_x = sin_t.abs() >= cos_t.abs();
+    let (major, minor) = if along_x { (sin_t, cos_t) } else { (cos_t, sin_t) };
+    let half = (rho_step / (2.0 * major.abs())).ceil() as i64 + 1;
+    let (n_major, n_minor) = if along_x { (width, height) } else { (height, width) };
+    for a in 0..n_major {
+        let centre = ((rho_px - f64::from(a) * minor) / major).round() as i64;
+        let lo = (centre - half).max(0);
+        let hi = (centre + half).min(i64::from(n_minor) - 1);
+        for b in lo..=hi {
+            let (x, y) = if along_x { (a, b as u32) } else { (b as u32, a) };
+            if mask.get_pixel(x, y)[0] != 0 && in_bin(x, y) {
+                out.push([x, y]);
+            }
+        }
+    }
 }
 
 #[cfg(test)]
@@ -760,5 +810,46 @@ mod tests {
         assert_eq!(segments.len(), 1);
         assert_eq!(segments[0].pixels, vec![[3, 0], [3, 1], [2, 2], [2, 3], [1, 4], [1, 5]]);
         assert_eq!((segments[0].start, segments[0].end), ([3, 0], [1, 5]));
+    }
+
+    #[test]
+    fn walking_a_line_finds_the_pixels_of_its_bin() {
+        // A pseudo-random mask (xorshift), every bin of several resolutions: the walk and the scan
+        // that extract_segments does must give the same pixels.
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mask = GrayImage::from_fn(37, 23, |_, _| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            image::Luma([if state % 5 == 0 { 255 } else { 0 }])
+        });
+        let foreground = foreground_pixels(&mask);
+        for (theta_step_deg, rho_step_px) in [(1.0, 1.0), (3.0, 2.5), (0.7, 0.4)] {
+            let acc = hough_transform(&mask, &HoughOptions { theta_step_deg, rho_step_px });
+            let (rho_first, slope) = rho_binning(&acc.rhos_px);
+            let mut walked = Vec::new();
+            for rho_index in 0..acc.n_rho {
+                for theta_index in 0..acc.n_theta {
+                    let peak = Peak { rho_index, theta_index, votes: acc.get(rho_index, theta_index) };
+                    pixels_in_bin(&mask, &acc, &peak, &mut walked);
+                    walked.sort_unstable();
+                    let (c, s) = cos_sin(acc.thetas_deg[theta_index]);
+                    let mut scanned: Vec<[u32; 2]> = foreground
+                        .iter()
+                        .copied()
+                        .filter(|&[x, y]| {
+                            let bin = rho_bin_f64(f64::from(x) * c + f64::from(y) * s, rho_first, slope);
+                            bin >= 0.0 && bin.floor() == rho_index as f64
+                        })
+                        .collect();
+                    scanned.sort_unstable();
+                    assert_eq!(
+                        walked, scanned,
+                        "bin ({rho_index}, {theta_index}) at steps {theta_step_deg}/{rho_step_px}"
+                    );
+                    assert_eq!(walked.len() as u32, peak.votes);
+                }
+            }
+        }
     }
 }

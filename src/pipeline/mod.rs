@@ -14,8 +14,10 @@ pub mod error;
 pub mod gray;
 pub mod hough;
 pub mod overlay;
+pub mod progressive;
 pub mod resize;
 pub mod threshold;
+pub mod tree;
 pub mod vesselness;
 
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -30,7 +32,9 @@ use definitions::{Connectivity, GrayF32, Mask, Point, RidgePolarity};
 pub use error::PipelineError;
 use hough::{Accumulator, HoughOptions, HoughSegment, PeakOptions, SegmentOptions};
 use overlay::OverlayOptions;
+use progressive::ProgressiveOptions;
 use threshold::ThresholdMethod;
+use tree::TreeOptions;
 use vesselness::{FrangiOptions, KernelStyle, StructureConstant};
 
 /// The base parameter set; every parameter can be overridden on top of it.
@@ -61,6 +65,25 @@ pub enum OverlayMode {
     None,
 }
 
+/// How lines are picked from the Hough accumulator.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LineSearch {
+    /// MATLAB `houghpeaks` then `houghlines` (the paper): [`Options::peaks`].
+    Peaks,
+    /// The strongest line, its pixels erased, again ([`progressive`]): [`Options::progressive`].
+    Progressive,
+}
+
+impl LineSearch {
+    /// The parameter spelling: `peaks` or `progressive`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            LineSearch::Peaks => "peaks",
+            LineSearch::Progressive => "progressive",
+        }
+    }
+}
+
 /// Every tunable of the pipeline. Build one with [`Options::preset`], override fields, then
 /// [`Options::validate`] (done by [`analyze`] too).
 #[derive(Debug, Clone, PartialEq)]
@@ -75,14 +98,21 @@ pub struct Options {
     pub size_filter: SizeFilterOptions,
     /// Hough transform resolution.
     pub hough: HoughOptions,
-    /// Hough peak picking.
+    /// How lines are picked from the accumulator.
+    pub line_search: LineSearch,
+    /// Hough peak picking ([`LineSearch::Peaks`]).
     pub peaks: PeakOptions,
+    /// Progressive line search ([`LineSearch::Progressive`]); its `max_lines` is set from
+    /// `peaks.num_peaks` (one key, `num_peaks`, bounds the lines of either search).
+    pub progressive: ProgressiveOptions,
     /// Hough segment extraction.
     pub segments: SegmentOptions,
     /// Grouping into branches.
     pub branches: BranchOptions,
     /// Colour evidence a branch needs.
     pub colour: ColourOptions,
+    /// Plant structure: branches must grow from the stem's tree.
+    pub tree: TreeOptions,
     /// Analyse a copy whose longest side is at most this many pixels; 0 = never downscale.
     pub max_side_px: u32,
     /// Whether to draw the overlay.
@@ -98,6 +128,10 @@ pub const MAX_SIGMAS: usize = 16;
 /// Most Hough accumulator cells (ρ bins × θ bins) an analysis may allocate: 40 M cells are 160 MB
 /// of `u32`, and peak finding keeps one working copy.
 pub const MAX_ACCUMULATOR_CELLS: u64 = 40_000_000;
+/// The `default` preset's analysis resolution: photos are analysed with this longest side, so its
+/// pixel-valued parameters are fractions of the photo (a 12 MP photo and its 384×512 copy give the
+/// same branches).
+pub const ANALYSIS_SIDE_PX: u32 = 512;
 /// Smallest non-zero `max_side_px`: below it nothing of a plant is left to analyse.
 pub const MIN_ANALYSIS_SIDE_PX: u32 = 64;
 
@@ -124,7 +158,9 @@ impl Options {
             threshold: ThresholdMethod::Otsu,
             size_filter: SizeFilterOptions { min_area_px: 50, connectivity: Connectivity::Eight },
             hough: HoughOptions { theta_step_deg: 1.0, rho_step_px: 1.0 },
+            line_search: LineSearch::Peaks,
             peaks: PeakOptions { num_peaks: 20, threshold_ratio: 0.5 },
+            progressive: ProgressiveOptions { min_votes: 20, erase_px: 3.0, max_lines: 20 },
             segments: SegmentOptions { fill_gap_px: 20.0, min_length_px: 40.0 },
             branches: BranchOptions {
                 merge_angle_deg: 5.0,
@@ -134,32 +170,38 @@ impl Options {
                 collinear_px: 0.0,
             },
             colour: ColourOptions { min_plant_fraction: 0.0 },
+            tree: TreeOptions { attach_px: 0.0 },
             max_side_px: 0,
             overlay_mode: OverlayMode::Inline,
             overlay: OverlayOptions { max_side_px: 1600 },
         }
     }
 
-    /// Preset `default`: scale-normalised multi-scale Frangi with zero-sum kernels and an automatic
-    /// structure constant, analysed at a bounded resolution (DESIGN.md §5.3).
+    /// Preset `default`: scale-normalised Frangi with zero-sum kernels and an automatic structure
+    /// constant on a copy at [`ANALYSIS_SIDE_PX`], progressive Hough, and branches kept only when
+    /// they cover their line, look plant-coloured and grow from the stem's tree (DESIGN.md §5.3).
     pub fn default_preset() -> Options {
         let paper = Options::paper();
         Options {
             preset: Preset::Default,
             frangi: FrangiOptions {
-                sigmas: vec![1.5, 2.5, 4.0],
+                sigmas: vec![2.0],
                 beta: 0.5,
                 c: StructureConstant::Auto,
                 polarity: RidgePolarity::Dark,
                 kernels: KernelStyle::ZeroSum,
             },
-            peaks: PeakOptions { num_peaks: 12, threshold_ratio: 0.3 },
-            segments: SegmentOptions { fill_gap_px: 10.0, ..paper.segments },
             // README, accuracy section: each of these raised the harness scores
-            // (`cargo run --release --example tune`).
-            branches: BranchOptions { min_coverage: 0.6, collinear_px: 12.0, ..paper.branches },
+            // (`cargo run --release --example tune`). Lengths are pixels of the analysed copy,
+            // whose longest side is `max_side_px`: relative units of the photo.
+            line_search: LineSearch::Progressive,
+            peaks: PeakOptions { num_peaks: 12, threshold_ratio: 0.3 },
+            progressive: ProgressiveOptions { min_votes: 40, erase_px: 3.0, max_lines: 20 },
+            segments: SegmentOptions { fill_gap_px: 10.0, min_length_px: 30.0 },
+            branches: BranchOptions { merge_rho_px: 4.0, min_coverage: 0.5, collinear_px: 12.0, ..paper.branches },
             colour: ColourOptions { min_plant_fraction: 0.5 },
-            max_side_px: 1024,
+            tree: TreeOptions { attach_px: 10.0 },
+            max_side_px: ANALYSIS_SIDE_PX,
             ..paper
         }
     }
@@ -194,6 +236,11 @@ impl Options {
         if !(ratio > 0.0 && ratio <= 1.0) {
             return Err(PipelineError::invalid("peak_threshold", ratio, "a number in (0, 1]"));
         }
+        let p = &self.progressive;
+        if !(1..=100_000).contains(&p.min_votes) {
+            return Err(PipelineError::invalid("min_votes", p.min_votes, "an integer in [1, 100000]"));
+        }
+        in_range("erase_px", p.erase_px, 0.0, 64.0)?;
         non_negative("fill_gap_px", self.segments.fill_gap_px)?;
         non_negative("min_length_px", self.segments.min_length_px)?;
         non_negative("merge_angle_deg", self.branches.merge_angle_deg)?;
@@ -202,6 +249,7 @@ impl Options {
         unit_interval("min_coverage", self.branches.min_coverage)?;
         non_negative("collinear_px", self.branches.collinear_px)?;
         unit_interval("min_plant_colour", self.colour.min_plant_fraction)?;
+        in_range("attach_px", self.tree.attach_px, 0.0, 256.0)?;
         if self.max_side_px != 0 && self.max_side_px < MIN_ANALYSIS_SIDE_PX {
             return Err(PipelineError::invalid(
                 "max_side_px",
@@ -358,8 +406,16 @@ pub fn analyze_with(photo: &RgbImage, options: &Options, control: &Control) -> R
 
     let t = Instant::now();
     let accumulator = hough::hough_transform(&filtered, &options.hough);
-    let peaks = hough::find_peaks(&accumulator, &options.peaks);
-    let segments = hough::extract_segments(&filtered, &accumulator, &peaks, &options.segments);
+    let segments = match options.line_search {
+        LineSearch::Peaks => {
+            let peaks = hough::find_peaks(&accumulator, &options.peaks);
+            hough::extract_segments(&filtered, &accumulator, &peaks, &options.segments)
+        }
+        LineSearch::Progressive => {
+            let progressive = ProgressiveOptions { max_lines: options.peaks.num_peaks, ..options.progressive };
+            progressive::progressive_segments(&filtered, &accumulator, &options.segments, &progressive)
+        }
+    };
     timings.hough = t.elapsed();
     check()?;
 
@@ -370,6 +426,10 @@ pub fn analyze_with(photo: &RgbImage, options: &Options, control: &Control) -> R
         branches::cluster_lines(&segments, &options.branches).iter().filter_map(|b| b.clipped_to(aw, ah)).collect();
     if options.colour.min_plant_fraction > 0.0 {
         found.retain(|b| colour::plant_fraction(analysed, b.start, b.end) >= options.colour.min_plant_fraction);
+    }
+    let kept = tree::plant_tree(&found, &options.tree);
+    if kept.len() < found.len() {
+        found = kept.iter().map(|&i| found[i].clone()).collect();
     }
     let branches: Vec<Branch> =
         if downscaled.is_some() { found.iter().map(|b| b.mapped(to_photo)).collect() } else { found };

@@ -54,11 +54,21 @@ pub struct OverlayOptions {
 /// `options.max_side_px` (area average, [`resize::downscale_area`]); line width follows the
 /// overlay's size.
 pub fn draw_overlay(photo: &RgbImage, branches: &[Branch], options: &OverlayOptions) -> RgbImage {
-    let (w, h) = photo.dimensions();
-    let mut canvas = match resize::fit_within(w, h, options.max_side_px.max(1)) {
-        Some((nw, nh)) => resize::downscale_area(photo, nw, nh),
-        None => photo.clone(),
-    };
+    draw_overlay_in_frame(photo, photo.dimensions(), branches, options)
+}
+
+/// [`draw_overlay`] for a `photo` that is a reduced copy (e.g. a DCT-scaled JPEG decode) of an
+/// upload of `frame = (width, height)` pixels, the frame the branch coordinates refer to: the
+/// overlay has the size it would have from the full photo, `fit_within(frame, max_side_px)`.
+pub fn draw_overlay_in_frame(
+    photo: &RgbImage,
+    frame: (u32, u32),
+    branches: &[Branch],
+    options: &OverlayOptions,
+) -> RgbImage {
+    let (w, h) = frame;
+    let (nw, nh) = resize::fit_within(w, h, options.max_side_px.max(1)).unwrap_or((w, h));
+    let mut canvas = if photo.dimensions() == (nw, nh) { photo.clone() } else { resize::downscale_area(photo, nw, nh) };
     let (sx, sy) = (f64::from(canvas.width()) / f64::from(w), f64::from(canvas.height()) / f64::from(h));
     let to_canvas = |p: Point| ((p.x + 0.5) * sx - 0.5, (p.y + 0.5) * sy - 0.5);
     let half_width = (f64::from(canvas.width().max(canvas.height())) / 400.0).max(1.0);
@@ -135,5 +145,21 @@ mod tests {
         let full = draw_overlay(&photo, &b, &OverlayOptions { max_side_px: 1600 });
         assert_eq!(full.dimensions(), (400, 200));
         assert_eq!(full.get_pixel(200, 100), &Rgb(PALETTE[0]));
+    }
+
+    #[test]
+    fn a_reduced_photo_gives_the_overlay_of_the_full_one() {
+        // The 400×200 upload decoded at half scale: same overlay size, lines at the same place.
+        let (photo, half) =
+            (RgbImage::from_pixel(400, 200, Rgb([9, 99, 199])), RgbImage::from_pixel(200, 100, Rgb([9, 99, 199])));
+        let b = [branch(Point::new(10.0, 100.0), Point::new(390.0, 100.0))];
+        for side in [100, 300, 1600] {
+            let options = OverlayOptions { max_side_px: side };
+            assert_eq!(
+                draw_overlay(&photo, &b, &options),
+                draw_overlay_in_frame(&half, (400, 200), &b, &options),
+                "{side}"
+            );
+        }
     }
 }

@@ -13,6 +13,14 @@
 use image::RgbImage;
 use rayon::prelude::*;
 
+use super::vesselness::simd::dispatch;
+
+/// Sources with at least this many pixels (4 Mi, e.g. a full-size 12 MP photo) are resampled with
+/// rows in parallel when called from outside a rayon pool; smaller ones, and every call from a pool
+/// job (the HTTP service's analyses), serially — see
+/// [`Execution::for_size`](super::vesselness::hessian::Execution::for_size) for why.
+pub const PARALLEL_MIN_SOURCE_PIXELS: u64 = 1 << 22;
+
 /// Fixed-point bits of each axis' weights.
 const WEIGHT_BITS: u32 = 12;
 const WEIGHT_ONE: u64 = 1 << WEIGHT_BITS;
@@ -76,32 +84,41 @@ pub fn downscale_area(photo: &RgbImage, width: u32, height: u32) -> RgbImage {
     let src_stride = w as usize * 3;
     let dst_stride = width as usize * 3;
     let mut out = vec![0u8; dst_stride * height as usize];
-    out.par_chunks_mut(dst_stride).enumerate().for_each_init(
-        || vec![0u32; src_stride],
-        |acc, (y, out_row)| {
-            let (y0, wy) = ys.get(y);
-            acc.fill(0);
-            for (k, &weight) in wy.iter().enumerate() {
-                let row = &src[(y0 + k) * src_stride..(y0 + k + 1) * src_stride];
-                for (a, &p) in acc.iter_mut().zip(row) {
-                    *a += weight * u32::from(p);
+    let row_job = |acc: &mut Vec<u32>, (y, out_row): (usize, &mut [u8])| {
+        // AVX2 when the CPU has it: the vertical pass's u32 multiply-adds go 8 lanes wide.
+        dispatch(
+            #[inline(always)]
+            || {
+                let (y0, wy) = ys.get(y);
+                acc.fill(0);
+                for (k, &weight) in wy.iter().enumerate() {
+                    let row = &src[(y0 + k) * src_stride..(y0 + k + 1) * src_stride];
+                    for (a, &p) in acc.iter_mut().zip(row) {
+                        *a += weight * u32::from(p);
+                    }
                 }
-            }
-            for (x, out_px) in out_row.chunks_exact_mut(3).enumerate() {
-                let (x0, wx) = xs.get(x);
-                let mut sum = [1u32 << (2 * WEIGHT_BITS - 1); 3];
-                for (k, &weight) in wx.iter().enumerate() {
-                    let a = &acc[(x0 + k) * 3..(x0 + k) * 3 + 3];
-                    sum[0] += weight * a[0];
-                    sum[1] += weight * a[1];
-                    sum[2] += weight * a[2];
+                for (x, out_px) in out_row.chunks_exact_mut(3).enumerate() {
+                    let (x0, wx) = xs.get(x);
+                    let mut sum = [1u32 << (2 * WEIGHT_BITS - 1); 3];
+                    for (k, &weight) in wx.iter().enumerate() {
+                        let a = &acc[(x0 + k) * 3..(x0 + k) * 3 + 3];
+                        sum[0] += weight * a[0];
+                        sum[1] += weight * a[1];
+                        sum[2] += weight * a[2];
+                    }
+                    for (o, s) in out_px.iter_mut().zip(sum) {
+                        *o = (s >> (2 * WEIGHT_BITS)) as u8;
+                    }
                 }
-                for (o, s) in out_px.iter_mut().zip(sum) {
-                    *o = (s >> (2 * WEIGHT_BITS)) as u8;
-                }
-            }
-        },
-    );
+            },
+        )
+    };
+    if rayon::current_thread_index().is_none() && u64::from(w) * u64::from(h) >= PARALLEL_MIN_SOURCE_PIXELS {
+        out.par_chunks_mut(dst_stride).enumerate().for_each_init(|| vec![0u32; src_stride], row_job);
+    } else {
+        let mut acc = vec![0u32; src_stride];
+        out.chunks_mut(dst_stride).enumerate().for_each(|item| row_job(&mut acc, item));
+    }
     RgbImage::from_raw(width, height, out).expect("the buffer has width × height × 3 bytes")
 }
 

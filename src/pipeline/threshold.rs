@@ -22,8 +22,7 @@ pub enum ThresholdMethod {
 pub fn otsu_level(image: &GrayF32) -> f32 {
     let mut counts = [0u64; 256];
     for &v in image.as_raw() {
-        let q = if v.is_finite() { (255.0 * v).round().clamp(0.0, 255.0) as usize } else { 0 };
-        counts[q] += 1;
+        counts[quantise(v)] += 1;
     }
     let total = image.as_raw().len() as f64;
     if total == 0.0 {
@@ -51,6 +50,20 @@ pub fn otsu_level(image: &GrayF32) -> f32 {
     let idx: Vec<f64> = (0..256).filter(|&k| sigma_b[k] == max).map(|k| (k + 1) as f64).collect();
     let mean_idx = idx.iter().sum::<f64>() / idx.len() as f64;
     ((mean_idx - 1.0) / 255.0) as f32
+}
+
+/// `im2uint8`'s level of `v`: `round(255·v)` half away from zero, clamped to 0–255; 0 for a
+/// non-finite `v`. Written without `f32::round`, which is a library call on baseline x86-64
+/// (a third of the stage's time): for `0 ≤ x ≤ 255` both `trunc(x)` and `x − trunc(x)` are exact,
+/// so comparing the fraction with ½ rounds exactly as `round` does.
+#[inline(always)]
+fn quantise(v: f32) -> usize {
+    if !v.is_finite() {
+        return 0;
+    }
+    let x = (255.0 * v).clamp(0.0, 255.0);
+    let whole = x as u32;
+    (whole + u32::from(x - whole as f32 >= 0.5)) as usize
 }
 
 /// The level `method` selects for `image`.
@@ -97,6 +110,20 @@ mod tests {
     fn binarize_is_strictly_greater() {
         let mask = binarize(&image(&[0.4, 0.5, 0.6]), 0.5);
         assert_eq!(mask.as_raw(), &vec![0, 0, 255]);
+    }
+
+    #[test]
+    fn quantise_equals_round_then_clamp() {
+        let reference = |v: f32| if v.is_finite() { (255.0 * v).round().clamp(0.0, 255.0) as usize } else { 0 };
+        // Every 97th f32 in [0, 1.01], the values around each tie, and the non-finite ones.
+        let positives = (0..=1.01f32.to_bits()).step_by(97).map(f32::from_bits);
+        let ties = (0..=256u32).flat_map(|k| {
+            let x = (k as f32 - 0.5) / 255.0;
+            [x.next_down(), x, x.next_up(), -x]
+        });
+        for v in positives.chain(ties).chain([f32::NAN, f32::INFINITY, f32::NEG_INFINITY, f32::MAX, -0.0]) {
+            assert_eq!(quantise(v), reference(v), "{v:e}");
+        }
     }
 
     #[test]

@@ -2,21 +2,10 @@
 
 use std::time::{Duration, Instant};
 
-use serde_json::{Value, json};
+use serde_json::json;
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 
 use crate::helpers::*;
-
-/// Asserts `response` is a problem with `status` and type `.../<slug>`; returns its detail.
-async fn problem(response: reqwest::Response, status: u16, slug: &str) -> String {
-    assert_eq!(response.status(), status, "status");
-    assert_eq!(response.headers()["content-type"], "application/problem+json", "content type");
-    let body: Value = response.json().await.expect("a JSON body");
-    assert_eq!(body["type"], json!(format!("https://plantbranch.dev/problems/{slug}")), "{body}");
-    assert_eq!(body["status"], json!(status), "{body}");
-    assert!(body["title"].as_str().is_some_and(|t| !t.is_empty()), "{body}");
-    body["detail"].as_str().expect("a detail").to_string()
-}
 
 #[tokio::test]
 async fn bad_parameters_are_400_naming_the_parameter_and_range() {

@@ -11,7 +11,7 @@ use plantbranch::params::{RawValue, options_from_pairs};
 use plantbranch::pipeline::decode::{DecodeLimits, decode_image};
 use plantbranch::pipeline::{Analysis, analyze};
 use plantbranch::startup::Application;
-use serde_json::Value;
+use serde_json::{Value, json};
 use tokio::sync::oneshot;
 
 /// A running service.
@@ -59,6 +59,17 @@ impl TestApp {
             .find_map(|l| l.strip_prefix(series).and_then(|rest| rest.trim().parse::<f64>().ok()))
             .unwrap_or(0.0)
     }
+}
+
+/// Asserts `response` is a problem with `status` and type `.../<slug>`; returns its detail.
+pub async fn problem(response: reqwest::Response, status: u16, slug: &str) -> String {
+    assert_eq!(response.status(), status, "status");
+    assert_eq!(response.headers()["content-type"], "application/problem+json", "content type");
+    let body: Value = response.json().await.expect("a JSON body");
+    assert_eq!(body["type"], json!(format!("https://plantbranch.dev/problems/{slug}")), "{body}");
+    assert_eq!(body["status"], json!(status), "{body}");
+    assert!(body["title"].as_str().is_some_and(|t| !t.is_empty()), "{body}");
+    body["detail"].as_str().expect("a detail").to_string()
 }
 
 /// A service with test-friendly defaults: 2 workers, queue 4.

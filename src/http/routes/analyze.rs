@@ -1,14 +1,17 @@
 //! `POST /v1/analyze`: photo in, branches, count and overlay out (DESIGN.md §2).
 
+use std::pin::Pin;
 use std::time::{Duration, Instant};
 
+use axum::body::{Bytes, HttpBody};
 use axum::extract::{Request, State};
 use axum::http::{HeaderValue, header};
 use axum::response::{IntoResponse, Response};
 
+use crate::config::LimitsConfig;
 use crate::http::dto::{AnalyzeRequest, Representation};
 use crate::http::error::{ApiError, Problem};
-use crate::http::extractors::read_analyze_request;
+use crate::http::extractors::{read_analyze_body, read_analyze_head};
 use crate::http::state::{AppState, JobError};
 use crate::pipeline::decode::{DecodeLimits, decode_image};
 use crate::pipeline::{Control, OverlayMode, PipelineError, StageCapture, analyze_with};
@@ -70,6 +73,10 @@ struct Answer {
             example = json!({"type": "https://plantbranch.dev/problems/unauthorized", "title": "Unauthorized",
                              "status": 401, "detail": "the API key is not valid"})),
         (status = 406, description = "`Accept` allows neither JSON nor PNG", body = Problem, content_type = "application/problem+json"),
+        (status = 408, description = "The body did not arrive within the body timeout (`--body-timeout-ms`); the connection is closed",
+            body = Problem, content_type = "application/problem+json",
+            example = json!({"type": "https://plantbranch.dev/problems/request-timeout", "title": "Request timeout",
+                             "status": 408, "detail": "the request body did not arrive within 60000 ms"})),
         (status = 413, description = "The body exceeds the byte limit", body = Problem, content_type = "application/problem+json",
             example = json!({"type": "https://plantbranch.dev/problems/body-too-large", "title": "Request body too large",
                              "status": 413, "detail": "the request body exceeds the limit of 20971520 bytes"})),
@@ -91,21 +98,38 @@ struct Answer {
 pub async fn analyze(State(state): State<AppState>, req: Request) -> Result<Response, ApiError> {
     let started = Instant::now();
     let limits = state.config().limits.clone();
-    let AnalyzeRequest { image, mut options, representation } =
-        match read_analyze_request(req, limits.max_body_bytes).await {
-            Err(e @ ApiError::BodyTooLarge { .. }) => {
-                state.metrics().record_rejection(Rejection::BodyTooLarge);
-                return Err(e);
+    let head = match read_analyze_head(&req, limits.max_body_bytes) {
+        Ok(head) => head,
+        Err(e) => {
+            count_rejection(&state, &e);
+            // A body declared too large is not worth receiving: the connection closes instead.
+            if !matches!(e, ApiError::BodyTooLarge { .. }) {
+                discard_body(req, &limits);
             }
-            other => other?,
-        };
+            return Err(e);
+        }
+    };
+    // Admitted before the body is read: buffered bodies are bounded by `workers + queue`, and an
+    // overloaded service refuses at once instead of after a 20 MB upload.
+    let Some(permit) = state.admission().try_admit() else {
+        state.metrics().record_rejection(Rejection::Overloaded);
+        discard_body(req, &limits);
+        return Err(ApiError::Overloaded { retry_after_s: state.admission().retry_after_s() });
+    };
+    let read = tokio::time::timeout(limits.body_timeout, read_analyze_body(req, head, limits.max_body_bytes));
+    let AnalyzeRequest { image, mut options, representation } = match read.await {
+        Ok(read) => read.inspect_err(|e| count_rejection(&state, e))?,
+        Err(_) => {
+            state.metrics().record_rejection(Rejection::BodyTimeout);
+            return Err(ApiError::RequestTimeout(format!(
+                "the request body did not arrive within {} ms",
+                limits.body_timeout.as_millis()
+            )));
+        }
+    };
     if representation == Representation::Png {
         options.overlay_mode = OverlayMode::Inline;
     }
-    let Some(permit) = state.admission().try_admit() else {
-        state.metrics().record_rejection(Rejection::Overloaded);
-        return Err(ApiError::Overloaded { retry_after_s: state.admission().retry_after_s() });
-    };
     let job_state = state.clone();
     let job = move |cancel: &std::sync::atomic::AtomicBool| -> Result<Answer, PipelineError> {
         let t = Instant::now();
@@ -150,6 +174,33 @@ pub async fn analyze(State(state): State<AppState>, req: Request) -> Result<Resp
     }
     response.extensions_mut().insert(BranchCount(answer.count));
     Ok(response)
+}
+
+/// Reads and drops the body of a request refused before its body was read, in the background and
+/// within the body limits, so the client receives the refusal: a connection closed on unread
+/// bytes is reset, and the reset can destroy the answer before the client reads it.
+fn discard_body(req: Request, limits: &LimitsConfig) {
+    let mut body = req.into_body();
+    let (timeout, max_bytes) = (limits.body_timeout, limits.max_body_bytes);
+    tokio::spawn(async move {
+        let drain = async {
+            let mut seen = 0;
+            while let Some(Ok(frame)) = std::future::poll_fn(|cx| Pin::new(&mut body).poll_frame(cx)).await {
+                seen += frame.data_ref().map_or(0, Bytes::len);
+                if seen > max_bytes {
+                    break;
+                }
+            }
+        };
+        let _ = tokio::time::timeout(timeout, drain).await;
+    });
+}
+
+/// Counts the refusals `/metrics` reports by reason.
+fn count_rejection(state: &AppState, error: &ApiError) {
+    if let ApiError::BodyTooLarge { .. } = error {
+        state.metrics().record_rejection(Rejection::BodyTooLarge);
+    }
 }
 
 fn timeout_detail(timeout: Duration) -> String {

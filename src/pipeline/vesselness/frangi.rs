@@ -7,6 +7,7 @@ use rayon::prelude::*;
 
 use super::hessian::{Execution, HessianRow, ROWS_PER_TASK, RowScratch, SeparableHessian, eigenvalues};
 use super::kernels::ScaleKernels;
+use super::simd::dispatch;
 use crate::pipeline::definitions::{GrayF32, RidgePolarity};
 
 /// Parameters of [`frangi`], named as in Frangi et al. and in Kroon's `FrangiFilter2D`.
@@ -36,9 +37,9 @@ pub enum StructureConstant {
     /// norm `√(Hxx² + 2·Hxy² + Hyy²) = √(λa² + λb²)` of the scale-normalised Hessian — Frangi et al.'s
     /// "half the value of the maximum Hessian norm", applied once across all scales (scikit-image
     /// takes it from the first scale only). Scaling the image by k scales c by k, so the output does
-    /// not depend on contrast. Up to [`CACHE_MAX_PIXELS`] pixels the eigenvalues of every scale are
-    /// kept from the one pass of convolutions (8 bytes per pixel per scale); larger images pay a
-    /// second pass instead. A flat image (max norm 0) gives V = 0 everywhere.
+    /// not depend on contrast. Up to [`CACHE_MAX_PIXELS`] pixels the two c-independent factors of V
+    /// at every scale are kept from the one pass of convolutions (8 bytes per pixel per scale);
+    /// larger images pay a second pass instead. A flat image (max norm 0) gives V = 0 everywhere.
     Auto,
 }
 
@@ -113,26 +114,25 @@ fn frangi_impl(image: &GrayF32, options: &FrangiOptions, execution: Execution, c
     };
     let mut engine = SeparableHessian::new(width, height);
 
-    let measure = |c: f32| Measure {
-        inv_two_beta_sq: 1.0 / (2.0 * options.beta * options.beta),
-        inv_two_c_sq: 1.0 / (2.0 * c * c),
-        // Rejected where sign·λb < 0: λb < 0 for dark ridges, λb > 0 for bright ones.
-        sign: match options.polarity {
-            RidgePolarity::Dark => 1.0,
-            RidgePolarity::Bright => -1.0,
-        },
+    // Rejected where sign·λb < 0: λb < 0 for dark ridges, λb > 0 for bright ones.
+    let sign = match options.polarity {
+        RidgePolarity::Dark => 1.0,
+        RidgePolarity::Bright => -1.0,
     };
+    let blobness = Blobness { inv_two_beta_sq: 1.0 / (2.0 * options.beta * options.beta), sign };
+    let measure = |c: f32| Measure { blobness, inv_two_c_sq: 1.0 / (2.0 * c * c) };
 
     let c = match options.c {
         StructureConstant::Fixed(c) => c,
         StructureConstant::Auto if width * height <= cache_max_pixels => {
-            // One pass of convolutions: keep every scale's eigenvalues, then take c from them.
-            let mut eigen: Vec<(Vec<f32>, Vec<f32>)> = Vec::with_capacity(kernels.len());
+            // One pass of convolutions: keep each scale's c-independent factors of V (the blobness
+            // term, 0 where the polarity rejects the pixel, and S²), then take c from the norms.
+            let mut factors: Vec<(Vec<f32>, Vec<f32>)> = Vec::with_capacity(kernels.len());
             for k in &kernels {
                 engine.prepare(&input, k, execution);
-                let (mut la, mut lb) = (vec![0.0f32; width * height], vec![0.0f32; width * height]);
-                cache_scale(&engine, k, execution, width, &mut out, &mut la, &mut lb);
-                eigen.push((la, lb));
+                let (mut blob, mut s2) = (vec![0.0f32; width * height], vec![0.0f32; width * height]);
+                cache_scale(&engine, k, execution, width, blobness, &mut out, &mut blob, &mut s2);
+                factors.push((blob, s2));
             }
             let Some(c) = auto_structure_constant(&mut out) else {
                 return to_image(w, h, out);
@@ -141,9 +141,14 @@ fn frangi_impl(image: &GrayF32, options: &FrangiOptions, execution: Execution, c
             let chunk = ROWS_PER_TASK * width;
             let job = |(i, out): (usize, &mut [f32])| {
                 let range = i * chunk..i * chunk + out.len();
-                for (la, lb) in &eigen {
-                    measure.accumulate(&la[range.clone()], &lb[range.clone()], out);
-                }
+                dispatch(
+                    #[inline(always)]
+                    || {
+                        for (blob, s2) in &factors {
+                            measure.accumulate(&blob[range.clone()], &s2[range.clone()], out);
+                        }
+                    },
+                )
             };
             match execution {
                 Execution::Serial => out.chunks_mut(chunk).enumerate().for_each(job),
@@ -156,11 +161,19 @@ fn frangi_impl(image: &GrayF32, options: &FrangiOptions, execution: Execution, c
             // First pass: the largest squared Frobenius norm over all scales, per pixel in `out`.
             for k in &kernels {
                 engine.prepare(&input, k, execution);
-                for_each_row(&engine, k, execution, &mut out, width, |row, out_row| {
-                    for (o, ((&xx, &xy), &yy)) in out_row.iter_mut().zip(row.xx.iter().zip(row.xy).zip(row.yy)) {
-                        *o = o.max(frobenius_sq(xx, xy, yy));
-                    }
-                });
+                for_each_row(
+                    &engine,
+                    k,
+                    execution,
+                    &mut out,
+                    width,
+                    #[inline(always)]
+                    |row, out_row| {
+                        for (o, ((&xx, &xy), &yy)) in out_row.iter_mut().zip(row.xx.iter().zip(row.xy).zip(row.yy)) {
+                            *o = o.max(frobenius_sq(xx, xy, yy));
+                        }
+                    },
+                );
             }
             let Some(c) = auto_structure_constant(&mut out) else {
                 return to_image(w, h, out);
@@ -172,50 +185,75 @@ fn frangi_impl(image: &GrayF32, options: &FrangiOptions, execution: Execution, c
     let measure = measure(c);
     for k in &kernels {
         engine.prepare(&input, k, execution);
-        for_each_row(&engine, k, execution, &mut out, width, |row, out_row| measure.accumulate_row(row, out_row));
+        for_each_row(
+            &engine,
+            k,
+            execution,
+            &mut out,
+            width,
+            #[inline(always)]
+            |row, out_row| measure.accumulate_row(row, out_row),
+        );
     }
     to_image(w, h, out)
+}
+
+/// The c-independent half of the vesselness measure.
+#[derive(Debug, Clone, Copy)]
+struct Blobness {
+    inv_two_beta_sq: f32,
+    sign: f32,
+}
+
+impl Blobness {
+    /// `(exp(−R_B²/(2β²)), S²)` at one pixel from its eigenvalues (`|la| ≤ |lb|`), the first
+    /// factor 0 where the polarity rejects the pixel: V = first · (1 − exp(−S²/(2c²))).
+    #[inline(always)]
+    fn factors(&self, la: f32, lb: f32) -> (f32, f32) {
+        let lb = if lb == 0.0 { KROON_EPS } else { lb };
+        let rb = (la / lb) * (la / lb); // Frangi's R_B², eq. (11)
+        let s2 = la * la + lb * lb; // S², eq. (12)
+        let blob = exp_nonpositive(-rb * self.inv_two_beta_sq);
+        (if self.sign * lb < 0.0 { 0.0 } else { blob }, s2)
+    }
 }
 
 /// The scale-independent constants of the vesselness measure.
 #[derive(Debug, Clone, Copy)]
 struct Measure {
-    inv_two_beta_sq: f32,
+    blobness: Blobness,
     inv_two_c_sq: f32,
-    sign: f32,
 }
 
 impl Measure {
     /// `out[x] = max(out[x], V(x))` along one row (written as straight-line code so it vectorises).
-    #[inline]
+    #[inline(always)]
     fn accumulate_row(&self, row: HessianRow<'_>, out: &mut [f32]) {
         for (o, ((&xx, &xy), &yy)) in out.iter_mut().zip(row.xx.iter().zip(row.xy).zip(row.yy)) {
             let (la, lb) = eigenvalues(xx, xy, yy);
-            *o = o.max(self.value(la, lb));
+            let (blob, s2) = self.blobness.factors(la, lb);
+            *o = o.max(self.value(blob, s2));
         }
     }
 
-    /// `out[i] = max(out[i], V(la[i], lb[i]))` from cached eigenvalues.
-    #[inline]
-    fn accumulate(&self, la: &[f32], lb: &[f32], out: &mut [f32]) {
-        for (o, (&la, &lb)) in out.iter_mut().zip(la.iter().zip(lb)) {
-            *o = o.max(self.value(la, lb));
-        }
-    }
-
-    /// V at one pixel from its eigenvalues, `|la| ≤ |lb|`.
+    /// `out[i] = max(out[i], V(blob[i], s2[i]))` from cached [`Blobness::factors`].
     #[inline(always)]
-    fn value(&self, la: f32, lb: f32) -> f32 {
-        let lb = if lb == 0.0 { KROON_EPS } else { lb };
-        let rb = (la / lb) * (la / lb); // Frangi's R_B², eq. (11)
-        let s2 = la * la + lb * lb; // S², eq. (12)
-        let v = exp_nonpositive(-rb * self.inv_two_beta_sq) * (1.0 - exp_nonpositive(-s2 * self.inv_two_c_sq)); // eq. (15)
-        if self.sign * lb < 0.0 { 0.0 } else { v }
+    fn accumulate(&self, blob: &[f32], s2: &[f32], out: &mut [f32]) {
+        for (o, (&blob, &s2)) in out.iter_mut().zip(blob.iter().zip(s2)) {
+            *o = o.max(self.value(blob, s2));
+        }
+    }
+
+    /// V from the factors of [`Blobness::factors`], eq. (15): the rejected pixels' blob factor is
+    /// 0, so V is 0 there too.
+    #[inline(always)]
+    fn value(&self, blob: f32, s2: f32) -> f32 {
+        blob * (1.0 - exp_nonpositive(-s2 * self.inv_two_c_sq))
     }
 }
 
 /// Images up to this many pixels (4 MP, e.g. 2048 × 2048) with [`StructureConstant::Auto`] run the
-/// convolutions once and keep each scale's eigenvalues (8 bytes per pixel per scale: 128 MB for
+/// convolutions once and keep each scale's factors of V (8 bytes per pixel per scale: 128 MB for
 /// 4 scales at 4 MP); larger ones recompute the Hessian in a second pass to bound memory.
 pub const CACHE_MAX_PIXELS: usize = 4 << 20;
 
@@ -234,38 +272,47 @@ fn auto_structure_constant(max_norm_sq: &mut [f32]) -> Option<f32> {
     (c > 0.0 && c.is_finite()).then_some(c)
 }
 
-/// One scale of the cached path: `norm[x] = max(norm[x], ‖H‖²_F)` and the eigenvalues into `la`, `lb`.
+/// One scale of the cached path: `norm[x] = max(norm[x], ‖H‖²_F)` and the two factors of
+/// [`Blobness::factors`] into `blob`, `s2`.
+#[allow(clippy::too_many_arguments)]
 fn cache_scale(
     engine: &SeparableHessian,
     kernels: &ScaleKernels,
     execution: Execution,
     width: usize,
+    blobness: Blobness,
     norm: &mut [f32],
-    la: &mut [f32],
-    lb: &mut [f32],
+    blob: &mut [f32],
+    s2: &mut [f32],
 ) {
     type Rows<'a> = ((&'a mut [f32], &'a mut [f32]), &'a mut [f32]);
-    let job = |scratch: &mut RowScratch, (y, ((norm, la), lb)): (usize, Rows<'_>)| {
-        let row = engine.row(kernels, y, scratch);
-        let pixels = norm.iter_mut().zip(la.iter_mut().zip(lb.iter_mut()));
-        for ((n, (a, b)), ((&xx, &xy), &yy)) in pixels.zip(row.xx.iter().zip(row.xy).zip(row.yy)) {
-            *n = n.max(frobenius_sq(xx, xy, yy));
-            (*a, *b) = eigenvalues(xx, xy, yy);
-        }
+    let job = |scratch: &mut RowScratch, (y, ((norm, blob), s2)): (usize, Rows<'_>)| {
+        dispatch(
+            #[inline(always)]
+            || {
+                let row = engine.row(kernels, y, scratch);
+                let pixels = norm.iter_mut().zip(blob.iter_mut().zip(s2.iter_mut()));
+                for ((n, (b, s)), ((&xx, &xy), &yy)) in pixels.zip(row.xx.iter().zip(row.xy).zip(row.yy)) {
+                    *n = n.max(frobenius_sq(xx, xy, yy));
+                    let (la, lb) = eigenvalues(xx, xy, yy);
+                    (*b, *s) = blobness.factors(la, lb);
+                }
+            },
+        )
     };
     match execution {
         Execution::Serial => {
             let mut scratch = RowScratch::new(width);
             norm.chunks_mut(width)
-                .zip(la.chunks_mut(width))
-                .zip(lb.chunks_mut(width))
+                .zip(blob.chunks_mut(width))
+                .zip(s2.chunks_mut(width))
                 .enumerate()
                 .for_each(|item| job(&mut scratch, item));
         }
         Execution::Parallel => norm
             .par_chunks_mut(width)
-            .zip(la.par_chunks_mut(width))
-            .zip(lb.par_chunks_mut(width))
+            .zip(blob.par_chunks_mut(width))
+            .zip(s2.par_chunks_mut(width))
             .enumerate()
             .with_min_len(ROWS_PER_TASK)
             .for_each_init(|| RowScratch::new(width), job),
@@ -283,8 +330,12 @@ fn for_each_row<F>(
 ) where
     F: Fn(HessianRow<'_>, &mut [f32]) + Sync,
 {
-    let job =
-        |scratch: &mut RowScratch, (y, out_row): (usize, &mut [f32])| visit(engine.row(kernels, y, scratch), out_row);
+    let job = |scratch: &mut RowScratch, (y, out_row): (usize, &mut [f32])| {
+        dispatch(
+            #[inline(always)]
+            || visit(engine.row(kernels, y, scratch), out_row),
+        )
+    };
     match execution {
         Execution::Serial => {
             let mut scratch = RowScratch::new(width);
@@ -371,6 +422,23 @@ mod tests {
         ] {
             let o = options(style, sigmas, c, RidgePolarity::Dark);
             assert_eq!(frangi_with(&image, &o, Execution::Serial), frangi_with(&image, &o, Execution::Parallel));
+        }
+    }
+
+    #[test]
+    fn wide_instructions_give_the_portable_result_bit_for_bit() {
+        let image = GrayF32::from_fn(101, 67, |x, y| {
+            Luma([((x * 5 + y * 11) % 19) as f32 * 12.0 + ((x / 7 + y / 4) % 2) as f32 * 50.0])
+        });
+        for (style, c) in
+            [(KernelStyle::Kroon, StructureConstant::Fixed(7.0)), (KernelStyle::ZeroSum, StructureConstant::Auto)]
+        {
+            let o = options(style, &[0.55, 1.5, 4.0], c, RidgePolarity::Dark);
+            let wide = frangi_with(&image, &o, Execution::Serial);
+            let portable = super::super::simd::with_portable_code(|| frangi_with(&image, &o, Execution::Serial));
+            assert_eq!(wide, portable, "{style:?}");
+            let two_pass = super::super::simd::with_portable_code(|| frangi_impl(&image, &o, Execution::Serial, 0));
+            assert_eq!(wide, two_pass, "{style:?}");
         }
     }
 

@@ -9,8 +9,9 @@
 //! # Layout of the fast path
 //! Two passes per scale. The horizontal pass filters each row with the three 1-D kernels at once
 //! (smooth, first, second) into three full-size buffers; the vertical pass combines, for one output
-//! row, the buffered rows `y ± j` into `xx`, `xy`, `yy`. Both loops run over `x` innermost on
-//! contiguous slices (even/odd kernel symmetry halves the multiplies), so LLVM vectorises them. With
+//! row, the buffered rows `y ± j` into `xx`, `xy`, `yy`. Both loops go tap by tap, each tap a loop
+//! over `x` on whole contiguous rows (even/odd kernel symmetry halves the multiplies), so LLVM
+//! vectorises them without index checks, 8 lanes wide under [`super::simd::dispatch`]. With
 //! [`Execution::Parallel`] rayon splits the rows into tasks of at least [`ROWS_PER_TASK`] rows; each
 //! task owns its scratch row buffers, and every row is computed by the same code in both modes, so
 //! the parallel output is bit-identical to the serial one.
@@ -19,9 +20,11 @@ use image::ImageBuffer;
 use rayon::prelude::*;
 
 use super::kernels::{Border, ScaleKernels, full_kernel};
+use super::simd::dispatch;
 use crate::pipeline::definitions::GrayF32;
 
-/// Images with at least this many pixels (256 × 256) use rayon in [`Execution::for_size`].
+/// Images with at least this many pixels (256 × 256) use rayon in [`Execution::for_size`] (when
+/// not already inside a rayon pool).
 pub const PARALLEL_MIN_PIXELS: usize = 256 * 256;
 
 /// Minimum number of consecutive rows one rayon task processes.
@@ -37,9 +40,21 @@ pub enum Execution {
 }
 
 impl Execution {
-    /// [`Execution::Parallel`] for images of at least [`PARALLEL_MIN_PIXELS`] pixels, else serial.
+    /// [`Execution::Parallel`] for images of at least [`PARALLEL_MIN_PIXELS`] pixels, called from
+    /// outside any rayon pool; else serial.
+    ///
+    /// Inside a pool job — the HTTP service runs each analysis as one job on its pool of one thread
+    /// per core, and the evaluation harness runs one image per job — the other threads are busy
+    /// with other analyses: splitting rows only adds scheduling, and while this thread waits for a
+    /// stolen half, rayon's work stealing may start a whole other queued request on it, which then
+    /// finishes first (the tail latency measured in docs/performance.md).
     pub fn for_size(width: usize, height: usize) -> Self {
-        if width.saturating_mul(height) >= PARALLEL_MIN_PIXELS { Execution::Parallel } else { Execution::Serial }
+        let nested = rayon::current_thread_index().is_some();
+        if !nested && width.saturating_mul(height) >= PARALLEL_MIN_PIXELS {
+            Execution::Parallel
+        } else {
+            Execution::Serial
+        }
     }
 }
 
@@ -77,10 +92,15 @@ pub fn hessian(image: &GrayF32, kernels: &ScaleKernels, execution: Execution) ->
         engine.prepare(image.as_raw(), kernels, execution);
         let [xx, xy, yy] = &mut planes;
         let row_job = |scratch: &mut RowScratch, (y, ((xx, xy), yy)): (usize, MutRows3<'_>)| {
-            let row = engine.row(kernels, y, scratch);
-            xx.copy_from_slice(row.xx);
-            xy.copy_from_slice(row.xy);
-            yy.copy_from_slice(row.yy);
+            dispatch(
+                #[inline(always)]
+                || {
+                    let row = engine.row(kernels, y, scratch);
+                    xx.copy_from_slice(row.xx);
+                    xy.copy_from_slice(row.xy);
+                    yy.copy_from_slice(row.yy);
+                },
+            )
         };
         match execution {
             Execution::Serial => {
@@ -139,7 +159,7 @@ pub fn hessian_reference(image: &GrayF32, kernels: &ScaleKernels) -> Hessian {
 ///
 /// Closed form as Kroon's `eig2image`: `μ = (xx + yy ± √((xx − yy)² + 4·xy²)) / 2`; when
 /// `|μ₊| = |μ₋|` it returns `λb = μ₋`, as his sort does.
-#[inline]
+#[inline(always)]
 pub fn eigenvalues(xx: f32, xy: f32, yy: f32) -> (f32, f32) {
     let diff = xx - yy;
     let root = (diff * diff + 4.0 * xy * xy).sqrt();
@@ -192,7 +212,10 @@ impl SeparableHessian {
         assert_eq!(image.len(), w * self.height, "image and buffers disagree in size");
         let padded_len = w + 2 * kernels.radius;
         let row_job = |padded: &mut Vec<f32>, (((s, f), d), row): (MutRows3<'_>, &[f32])| {
-            filter_row(row, kernels, padded, s, f, d)
+            dispatch(
+                #[inline(always)]
+                || filter_row(row, kernels, padded, s, f, d),
+            )
         };
         match execution {
             Execution::Serial => {
@@ -216,6 +239,9 @@ impl SeparableHessian {
     }
 
     /// The vertical pass for output row `y`, after [`Self::prepare`] with the same `kernels`.
+    /// Inlined so that a caller inside [`super::simd::dispatch`] gets the wide version.
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // one index over equal-length slices: checks hoisted, vectorised
     pub fn row<'s>(&self, kernels: &ScaleKernels, y: usize, scratch: &'s mut RowScratch) -> HessianRow<'s> {
         let (w, h) = (self.width, self.height);
         let RowScratch { xx, xy, yy, rows } = scratch;
@@ -223,53 +249,36 @@ impl SeparableHessian {
         let start = |offset: isize| source_index(y as isize + offset, h, kernels.border).unwrap_or(h) * w;
         rows.clear();
         rows.extend((0..=kernels.radius as isize).map(|j| (start(j), start(-j))));
-        let full = w / BLOCK * BLOCK;
-        for x0 in (0..full).step_by(BLOCK) {
-            self.vertical_block::<BLOCK>(kernels, rows, x0, xx, xy, yy);
+        // Tap by tap over whole rows: every inner loop runs over contiguous slices with no index
+        // checks, so it vectorises at any width; the three output rows stay in L1.
+        let centre = rows[0].0;
+        let (ks0, kd0) = (kernels.smooth[0], kernels.second[0]);
+        let (s0, d0) = (&self.smooth[centre..centre + w], &self.second[centre..centre + w]);
+        for (((xx, yy), &s), &d) in xx.iter_mut().zip(yy.iter_mut()).zip(s0).zip(d0) {
+            *xx = ks0 * d;
+            *yy = kd0 * s;
         }
-        for x0 in full..w {
-            self.vertical_block::<1>(kernels, rows, x0, xx, xy, yy);
+        xy.fill(0.0);
+        for (j, &(dn, up)) in rows.iter().enumerate().skip(1) {
+            let (ks, kf, kd) = (kernels.smooth[j], kernels.first[j], kernels.second[j]);
+            let (s_dn, s_up) = (&self.smooth[dn..dn + w], &self.smooth[up..up + w]);
+            let (f_dn, f_up) = (&self.first[dn..dn + w], &self.first[up..up + w]);
+            let (d_dn, d_up) = (&self.second[dn..dn + w], &self.second[up..up + w]);
+            for x in 0..w {
+                xx[x] += ks * (d_dn[x] + d_up[x]);
+                xy[x] += kf * (f_dn[x] - f_up[x]);
+                yy[x] += kd * (s_dn[x] + s_up[x]);
+            }
         }
         HessianRow { xx, xy, yy }
     }
-
-    /// Columns `x0..x0 + N` of output row `y`.
-    #[inline(always)]
-    fn vertical_block<'b, const N: usize>(
-        &'b self,
-        kernels: &ScaleKernels,
-        rows: &[(usize, usize)],
-        x0: usize,
-        xx: &mut [f32],
-        xy: &mut [f32],
-        yy: &mut [f32],
-    ) {
-        let block = |buffer: &'b [f32], row: usize| -> &'b [f32; N] {
-            buffer[row + x0..row + x0 + N].try_into().expect("block of N columns")
-        };
-        let (ks0, kd0) = (kernels.smooth[0], kernels.second[0]);
-        let (s0, d0) = (block(&self.smooth, rows[0].0), block(&self.second, rows[0].0));
-        let mut acc_xx: [f32; N] = std::array::from_fn(|i| ks0 * d0[i]);
-        let mut acc_xy = [0.0f32; N];
-        let mut acc_yy: [f32; N] = std::array::from_fn(|i| kd0 * s0[i]);
-        for (j, &(dn, up)) in rows.iter().enumerate().skip(1) {
-            let (ks, kf, kd) = (kernels.smooth[j], kernels.first[j], kernels.second[j]);
-            let (s_dn, s_up) = (block(&self.smooth, dn), block(&self.smooth, up));
-            let (f_dn, f_up) = (block(&self.first, dn), block(&self.first, up));
-            let (d_dn, d_up) = (block(&self.second, dn), block(&self.second, up));
-            for i in 0..N {
-                acc_xx[i] += ks * (d_dn[i] + d_up[i]);
-                acc_xy[i] += kf * (f_dn[i] - f_up[i]);
-                acc_yy[i] += kd * (s_dn[i] + s_up[i]);
-            }
-        }
-        xx[x0..x0 + N].copy_from_slice(&acc_xx);
-        xy[x0..x0 + N].copy_from_slice(&acc_xy);
-        yy[x0..x0 + N].copy_from_slice(&acc_yy);
-    }
 }
 
-/// Filters one row with the three kernels of `kernels` at once (the horizontal pass).
+/// Filters one row with the three kernels of `kernels` at once (the horizontal pass), tap by tap
+/// over the whole row (contiguous slices, no index checks in the inner loops) with the even/odd
+/// symmetry of the kernels: `Σ k(j)·(in(x + j) ± in(x − j))`.
+#[inline(always)]
+#[allow(clippy::needless_range_loop)] // one index over equal-length slices: checks hoisted, vectorised
 fn filter_row(
     row: &[f32],
     kernels: &ScaleKernels,
@@ -286,48 +295,23 @@ fn filter_row(
             None => 0.0,
         };
     }
-    let full = w / BLOCK * BLOCK;
-    for x0 in (0..full).step_by(BLOCK) {
-        horizontal_block::<BLOCK>(padded, kernels, x0, smooth, first, second);
-    }
-    for x0 in full..w {
-        horizontal_block::<1>(padded, kernels, x0, smooth, first, second);
-    }
-}
-
-/// Columns per register block: a block's accumulators stay in vector registers across the taps.
-const BLOCK: usize = 8;
-
-/// Columns `x0..x0 + N` of the horizontal pass, from the padded row.
-#[inline(always)]
-fn horizontal_block<const N: usize>(
-    padded: &[f32],
-    kernels: &ScaleKernels,
-    x0: usize,
-    smooth: &mut [f32],
-    first: &mut [f32],
-    second: &mut [f32],
-) {
-    let r = kernels.radius;
-    let block = |start: usize| -> &[f32; N] { padded[start..start + N].try_into().expect("block of N columns") };
+    let (smooth, first, second) = (&mut smooth[..w], &mut first[..w], &mut second[..w]);
     let (ks0, kd0) = (kernels.smooth[0], kernels.second[0]);
-    let centre = block(r + x0);
-    let mut acc_s: [f32; N] = std::array::from_fn(|i| ks0 * centre[i]);
-    let mut acc_f = [0.0f32; N];
-    let mut acc_d: [f32; N] = std::array::from_fn(|i| kd0 * centre[i]);
+    for ((s, d), &c) in smooth.iter_mut().zip(second.iter_mut()).zip(&padded[r..r + w]) {
+        *s = ks0 * c;
+        *d = kd0 * c;
+    }
+    first.fill(0.0);
     for j in 1..=r {
         let (ks, kf, kd) = (kernels.smooth[j], kernels.first[j], kernels.second[j]);
-        let (plus, minus) = (block(r + j + x0), block(r - j + x0));
-        for i in 0..N {
-            let (sum, diff) = (plus[i] + minus[i], plus[i] - minus[i]);
-            acc_s[i] += ks * sum;
-            acc_f[i] += kf * diff;
-            acc_d[i] += kd * sum;
+        let (plus, minus) = (&padded[r + j..r + j + w], &padded[r - j..r - j + w]);
+        for x in 0..w {
+            let (sum, diff) = (plus[x] + minus[x], plus[x] - minus[x]);
+            smooth[x] += ks * sum;
+            first[x] += kf * diff;
+            second[x] += kd * sum;
         }
     }
-    smooth[x0..x0 + N].copy_from_slice(&acc_s);
-    first[x0..x0 + N].copy_from_slice(&acc_f);
-    second[x0..x0 + N].copy_from_slice(&acc_d);
 }
 
 /// The in-image index read for position `i` of an axis of length `n` (> 0), `None` for a zero.
@@ -410,9 +394,16 @@ mod tests {
     }
 
     #[test]
+    fn parallel_only_outside_a_pool_and_above_the_size() {
+        assert_eq!(Execution::for_size(300, 260), Execution::Parallel);
+        assert_eq!(Execution::for_size(100, 100), Execution::Serial);
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        assert_eq!(pool.install(|| Execution::for_size(300, 260)), Execution::Serial);
+    }
+
+    #[test]
     fn parallel_equals_serial() {
         let image = pseudo_random_image(300, 260, 7);
-        assert!(Execution::for_size(300, 260) == Execution::Parallel);
         for kernels in [ScaleKernels::kroon(0.55), ScaleKernels::zero_sum(3.0)] {
             assert_eq!(hessian(&image, &kernels, Execution::Serial), hessian(&image, &kernels, Execution::Parallel));
         }

@@ -1,0 +1,150 @@
+//! Lists, per harness photo, what a preset found and missed: the tool for reading the harness's
+//! failures one by one (README, accuracy section).
+//!
+//! `cargo run --release --example diagnose -- [--scenes 20] [--seed 1] [--base default] \
+//!   [--set "k=v;k=v"] [--only-wrong] [--overlays DIR]` — one block per photo: the true and found
+//! counts, every unmatched found segment (with the nearest non-plant edge) and every missed true
+//! branch. `--overlays DIR` writes each listed photo (JPEG) and
+//! an overlay PNG with truth (white), matched found (blue) and unmatched found (red).
+
+use std::path::PathBuf;
+
+use clap::Parser;
+use image::Rgb;
+use imageproc::drawing::draw_line_segment_mut;
+use plantbranch::eval::LIGHT_LEVELS;
+use plantbranch::eval::scene::{NonPlantEdge, Scene, SizeSet, scene_specs};
+use plantbranch::eval::score::{Segment, TOLERANCE, angle_difference_deg, match_segments};
+use plantbranch::params::{RawValue, options_from_pairs};
+use plantbranch::pipeline::definitions::{Point, direction_deg};
+use plantbranch::pipeline::{OverlayMode, analyze};
+
+#[derive(Debug, Parser)]
+struct Args {
+    /// Number of scenes.
+    #[arg(long, default_value_t = 20)]
+    scenes: usize,
+    /// Seed of the scene set.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// The preset.
+    #[arg(long, default_value = "default")]
+    base: String,
+    /// Overrides, `KEY=VALUE;KEY=VALUE`.
+    #[arg(long, default_value = "")]
+    set: String,
+    /// List only photos whose count is wrong.
+    #[arg(long)]
+    only_wrong: bool,
+    /// Write overlays of the listed photos here.
+    #[arg(long)]
+    overlays: Option<PathBuf>,
+}
+
+/// Distance from `p` to the segment `a`–`b`.
+fn to_segment(p: Point, a: Point, b: Point) -> f64 {
+    let (dx, dy) = (b.x - a.x, b.y - a.y);
+    let len2 = dx * dx + dy * dy;
+    let t = if len2 == 0.0 { 0.0 } else { (((p.x - a.x) * dx + (p.y - a.y) * dy) / len2).clamp(0.0, 1.0) };
+    p.distance(Point::new(a.x + dx * t, a.y + dy * t))
+}
+
+fn nearest_edge(s: &Segment, edges: &[NonPlantEdge]) -> String {
+    let mid = Point::new((s.start.x + s.end.x) / 2.0, (s.start.y + s.end.y) / 2.0);
+    let angle = direction_deg(s.start, s.end);
+    edges
+        .iter()
+        .map(|e| {
+            let da = angle_difference_deg(angle, direction_deg(e.start, e.end));
+            (to_segment(mid, e.start, e.end), da, e.kind)
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(d, da, k)| format!("{k:?} at {d:.0} px, Δθ {da:.0}°"))
+        .unwrap_or_else(|| "-".into())
+}
+
+fn main() -> Result<(), String> {
+    let args = Args::parse();
+    let mut pairs = vec![("preset", RawValue::Text(&args.base))];
+    for item in args.set.split(';').filter(|s| !s.trim().is_empty()) {
+        let (k, v) = item.split_once('=').ok_or_else(|| format!("`{item}` is not KEY=VALUE"))?;
+        pairs.push((k.trim(), RawValue::Text(v)));
+    }
+    let mut options = options_from_pairs(pairs).map_err(|e| e.to_string())?;
+    options.overlay_mode = OverlayMode::None;
+    if let Some(dir) = &args.overlays {
+        std::fs::create_dir_all(dir).map_err(|e| e.to_string())?;
+    }
+    let (mut wrong, mut total) = (0, 0);
+    for spec in scene_specs(args.scenes, args.seed, SizeSet::Small) {
+        let scene = Scene::generate(&spec);
+        let truth = &scene.truth;
+        for photo in scene.photographs(&LIGHT_LEVELS) {
+            let analysis = analyze(&photo.image, &options).map_err(|e| e.to_string())?;
+            let found: Vec<Segment> = analysis.branches.iter().map(Segment::from).collect();
+            let pairs = match_segments(&found, &truth.branches, &TOLERANCE);
+            total += 1;
+            let ok = found.len() == truth.count;
+            if !ok {
+                wrong += 1;
+            }
+            if ok && args.only_wrong {
+                continue;
+            }
+            println!(
+                "scene {:>3} light {:.2} {}×{}: true {} found {} matched {}{}",
+                spec.index,
+                photo.light,
+                truth.width,
+                truth.height,
+                truth.count,
+                found.len(),
+                pairs.len(),
+                if ok { "" } else { "   <-- wrong" }
+            );
+            for (i, f) in found.iter().enumerate().filter(|(i, _)| !pairs.iter().any(|p| p.0 == *i)) {
+                let b = &analysis.branches[i];
+                println!(
+                    "   extra  θ {:>6.1}° len {:>5.0} votes {:>4} ({:.0},{:.0})–({:.0},{:.0})  nearest: {}",
+                    b.angle_deg(),
+                    b.length_px(),
+                    b.votes,
+                    f.start.x,
+                    f.start.y,
+                    f.end.x,
+                    f.end.y,
+                    nearest_edge(f, &truth.non_plant_edges)
+                );
+            }
+            for (_, t) in truth.branches.iter().enumerate().filter(|(j, _)| !pairs.iter().any(|p| p.1 == *j)) {
+                println!(
+                    "   missed {:?} θ {:>6.1}° len {:>5.0} width {:.1} ({:.0},{:.0})–({:.0},{:.0})",
+                    t.kind,
+                    t.angle_deg(),
+                    t.length_px(),
+                    t.width_px,
+                    t.start.x,
+                    t.start.y,
+                    t.end.x,
+                    t.end.y
+                );
+            }
+            if let Some(dir) = &args.overlays {
+                let mut canvas = photo.image.clone();
+                let f32p = |p: Point| (p.x as f32, p.y as f32);
+                for t in &truth.branches {
+                    draw_line_segment_mut(&mut canvas, f32p(t.start), f32p(t.end), Rgb([255, 255, 255]));
+                }
+                for (i, f) in found.iter().enumerate() {
+                    let colour = if pairs.iter().any(|p| p.0 == i) { Rgb([0, 90, 255]) } else { Rgb([255, 0, 0]) };
+                    draw_line_segment_mut(&mut canvas, f32p(f.start), f32p(f.end), colour);
+                }
+                let name = format!("scene{:03}_light{:03}.png", spec.index, (photo.light * 100.0).round());
+                canvas.save(dir.join(&name)).map_err(|e| e.to_string())?;
+                std::fs::write(dir.join(name.replace(".png", ".jpg")), &photo.jpeg).map_err(|e| e.to_string())?;
+            }
+        }
+    }
+    println!("{wrong} of {total} photos have a wrong count");
+    Ok(())
+}

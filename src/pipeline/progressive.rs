@@ -1,0 +1,223 @@
+//! Progressive Hough line search: take the strongest line, keep its segments, erase their pixels
+//! from the mask and their votes from the accumulator, and look again.
+//!
+//! Why (preset `default`): `houghpeaks` keeps only peaks above a share of the strongest one
+//! ([`PeakOptions::threshold_ratio`](super::hough::PeakOptions)), so a long stem hides every short
+//! side branch, and the pixels of one thick branch vote for many neighbouring bins, which fill the
+//! peak list with near-duplicates of it. Here a line's pixels are gone before the next line is
+//! sought: the threshold is absolute (a bin's votes are the pixels on its line), and each pixel
+//! supports one line.
+//!
+//! Reference: J. Matas, C. Galambos and J. Kittler, *Robust detection of lines using the progressive
+//! probabilistic Hough transform*, Computer Vision and Image Understanding 78(1), 119–137, 2000,
+//! doi:10.1006/cviu.1999.0831 (OpenCV's `HoughLinesP`). That method votes pixels in random order and
+//! stops early; this one votes every pixel (the same [`hough_transform`](super::hough::hough_transform))
+//! and always takes the global maximum, so its result does not depend on chance or thread count.
+//! Lines are cut into segments exactly as `houghlines` does
+//! ([`extract_segments`](super::hough::extract_segments)).
+
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
+use super::definitions::Mask;
+use super::hough::{
+    Accumulator, HoughSegment, Peak, SegmentOptions, pixels_in_bin, rho_bin_index, split_into_segments, trig_table,
+};
+
+/// Tunables of [`progressive_segments`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ProgressiveOptions {
+    /// A line is sought only while some bin has at least this many votes (pixels), ≥ 1.
+    pub min_votes: u32,
+    /// Pixels within this distance (pixels) of an accepted segment are erased: about half the
+    /// widest branch's mask, so that its other side does not come back as a second line.
+    pub erase_px: f64,
+    /// Stop after this many lines (bins that gave at least one segment), ≥ 1.
+    pub max_lines: usize,
+}
+
+/// The segments of `mask`'s lines, strongest first, found progressively (module doc). `acc` must be
+/// [`hough_transform`](super::hough::hough_transform) of `mask`; it is not changed.
+pub fn progressive_segments(
+    mask: &Mask,
+    acc: &Accumulator,
+    segments: &SegmentOptions,
+    options: &ProgressiveOptions,
+) -> Vec<HoughSegment> {
+    search(mask, acc, segments, options).0
+}
+
+/// [`progressive_segments`], also returning the mask and the votes that are left.
+fn search(
+    mask: &Mask,
+    acc: &Accumulator,
+    segments: &SegmentOptions,
+    options: &ProgressiveOptions,
+) -> (Vec<HoughSegment>, Mask, Vec<u32>) {
+    let n_theta = acc.n_theta;
+    let min_votes = options.min_votes.max(1);
+    let mut votes = acc.votes.clone();
+    let mut dead = vec![false; votes.len()];
+    // Largest votes first; on ties the lowest cell index (row-major ρ, θ), so the order is fixed.
+    let mut heap: BinaryHeap<(u32, Reverse<usize>)> =
+        votes.iter().enumerate().filter(|(_, v)| **v >= min_votes).map(|(i, &v)| (v, Reverse(i))).collect();
+    let trig = trig_table(acc);
+    // Bins are ρ bins of a pixel inside the image, so inside the accumulator (the transform's rule).
+    let rho_bin =
+        |x: u32, y: u32, (cos_t, sin_t): (f64, f64)| rho_bin_index(acc, f64::from(x) * cos_t + f64::from(y) * sin_t);
+    let mut work = mask.clone();
+    let mut on_line = Vec::new();
+    let mut found = Vec::new();
+    let mut lines = 0;
+
+    while lines < options.max_lines {
+        let Some((stored, Reverse(cell))) = heap.pop() else { break };
+        if dead[cell] {
+            continue;
+        }
+        let current = votes[cell];
+        if current < stored {
+            // Erasing took votes from this bin since it was queued: queue it again as it is now.
+            if current >= min_votes {
+                heap.push((current, Reverse(cell)));
+            }
+            continue;
+        }
+        dead[cell] = true;
+        let peak = Peak { rho_index: cell / n_theta, theta_index: cell % n_theta, votes: current };
+        pixels_in_bin(&work, acc, &peak, &mut on_line);
+        let mut pieces = Vec::new();
+        split_into_segments(
+            &mut on_line,
+            acc.thetas_deg[peak.theta_index],
+            acc.rhos_px[peak.rho_index],
+            current,
+            segments,
+            &mut pieces,
+        );
+        for piece in &pieces {
+            erase_near(&mut work, piece, options.erase_px, |x, y| {
+                for (t, &cs) in trig.iter().enumerate() {
+                    let v = &mut votes[rho_bin(x, y, cs) * n_theta + t];
+                    *v = v.saturating_sub(1);
+                }
+            });
+        }
+        lines += usize::from(!pieces.is_empty());
+        found.extend(pieces);
+    }
+    (found, work, votes)
+}
+
+/// Clears every foreground pixel of `mask` within `radius` of the segment `piece` (a capsule around
+/// it) and calls `on_erase(x, y)` for each. The segment's own pixels are always cleared.
+fn erase_near(mask: &mut Mask, piece: &HoughSegment, radius: f64, mut on_erase: impl FnMut(u32, u32)) {
+    let (width, height) = mask.dimensions();
+    let radius = radius.max(0.0);
+    let (ax, ay) = (f64::from(piece.start[0]), f64::from(piece.start[1]));
+    let (bx, by) = (f64::from(piece.end[0]), f64::from(piece.end[1]));
+    let (dx, dy) = (bx - ax, by - ay);
+    let len_sq = dx * dx + dy * dy;
+    let reach = radius.ceil() as i64;
+    let clamp = |v: f64, hi: u32| (v as i64).clamp(0, i64::from(hi) - 1) as u32;
+    let (x0, x1) = (clamp(ax.min(bx) - reach as f64, width), clamp(ax.max(bx) + reach as f64, width));
+    let (y0, y1) = (clamp(ay.min(by) - reach as f64, height), clamp(ay.max(by) + reach as f64, height));
+    let radius_sq = radius * radius + 1e-9;
+    for y in y0..=y1 {
+        for x in x0..=x1 {
+            if mask.get_pixel(x, y)[0] == 0 {
+                continue;
+            }
+            let (px, py) = (f64::from(x) - ax, f64::from(y) - ay);
+            let t = if len_sq == 0.0 { 0.0 } else { ((px * dx + py * dy) / len_sq).clamp(0.0, 1.0) };
+            let (ex, ey) = (px - t * dx, py - t * dy);
+            if ex * ex + ey * ey <= radius_sq {
+                mask.put_pixel(x, y, image::Luma([0]));
+                on_erase(x, y);
+            }
+        }
+    }
+    for &[x, y] in &piece.pixels {
+        if mask.get_pixel(x, y)[0] != 0 {
+            mask.put_pixel(x, y, image::Luma([0]));
+            on_erase(x, y);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pipeline::hough::{HoughOptions, PeakOptions, extract_segments, find_peaks, hough_transform};
+    use image::{GrayImage, Luma};
+
+    const SEGMENTS: SegmentOptions = SegmentOptions { fill_gap_px: 5.0, min_length_px: 10.0 };
+    const HOUGH: HoughOptions = HoughOptions { theta_step_deg: 1.0, rho_step_px: 1.0 };
+
+    fn options(min_votes: u32) -> ProgressiveOptions {
+        ProgressiveOptions { min_votes, erase_px: 2.0, max_lines: 50 }
+    }
+
+    /// A long vertical bar (the stem, 3 px wide) and a short diagonal one touching it.
+    fn stem_and_branch() -> Mask {
+        let mut m = GrayImage::new(120, 160);
+        for y in 10..150 {
+            for x in 59..62 {
+                m.put_pixel(x, y, Luma([255]));
+            }
+        }
+        for k in 0..30u32 {
+            m.put_pixel(62 + k, 80 - k, Luma([255]));
+        }
+        m
+    }
+
+    #[test]
+    fn finds_a_short_branch_that_relative_peaks_lose() {
+        let mask = stem_and_branch();
+        let acc = hough_transform(&mask, &HOUGH);
+        // houghpeaks at half the maximum sees only the stem's bins.
+        let peaks = find_peaks(&acc, &PeakOptions { num_peaks: 20, threshold_ratio: 0.5 });
+        let relative = extract_segments(&mask, &acc, &peaks, &SEGMENTS);
+        assert!(relative.iter().all(|s| s.theta_deg.abs() < 5.0), "{relative:?}");
+
+        let found = progressive_segments(&mask, &acc, &SEGMENTS, &options(15));
+        assert_eq!(found.len(), 2, "{found:?}");
+        assert!(found[0].theta_deg.abs() < 1.0 && found[0].votes >= 130, "the stem first: {:?}", found[0]);
+        assert!((found[1].theta_deg.abs() - 45.0).abs() <= 1.0, "then the branch: {:?}", found[1]);
+    }
+
+    #[test]
+    fn a_thick_bar_gives_one_line() {
+        let mut m = GrayImage::new(100, 100);
+        for y in 20..80 {
+            for x in 40..46 {
+                m.put_pixel(x, y, Luma([255]));
+            }
+        }
+        let acc = hough_transform(&m, &HOUGH);
+        let found = progressive_segments(&m, &acc, &SEGMENTS, &ProgressiveOptions { erase_px: 4.0, ..options(20) });
+        assert_eq!(found.len(), 1, "{found:?}");
+    }
+
+    #[test]
+    fn stops_at_min_votes_and_max_lines() {
+        let mask = stem_and_branch();
+        let acc = hough_transform(&mask, &HOUGH);
+        assert_eq!(progressive_segments(&mask, &acc, &SEGMENTS, &options(200)).len(), 0);
+        let one = progressive_segments(&mask, &acc, &SEGMENTS, &ProgressiveOptions { max_lines: 1, ..options(15) });
+        assert_eq!(one.len(), 1);
+        let empty = GrayImage::new(30, 20);
+        assert!(progressive_segments(&empty, &hough_transform(&empty, &HOUGH), &SEGMENTS, &options(1)).is_empty());
+    }
+
+    #[test]
+    fn erasing_takes_back_exactly_the_votes_of_the_erased_pixels() {
+        let mask = stem_and_branch();
+        let acc = hough_transform(&mask, &HOUGH);
+        let (found, left, votes) = search(&mask, &acc, &SEGMENTS, &options(15));
+        assert_eq!(found.len(), 2);
+        assert!(left.pixels().filter(|p| p[0] != 0).count() < mask.pixels().filter(|p| p[0] != 0).count() / 4);
+        assert_eq!(votes, hough_transform(&left, &HOUGH).votes, "the votes left are the remaining pixels' votes");
+    }
+}

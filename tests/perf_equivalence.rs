@@ -1,0 +1,119 @@
+//! The speed work changes no result beyond rounding: a DCT-scaled JPEG decode followed by the area
+//! downscale gives the analysis of the full decode followed by the same downscale.
+
+use std::io::Cursor;
+
+use image::codecs::jpeg::JpegEncoder;
+use image::imageops::{self, FilterType};
+use image::{ImageFormat, RgbImage};
+use plantbranch::pipeline::decode::{DecodeLimits, decode_image, decode_image_scaled, required_long_side_px};
+use plantbranch::pipeline::resize::{downscale_area, fit_within};
+use plantbranch::pipeline::{Options, OverlayMode, analyze};
+
+const LIMITS: DecodeLimits = DecodeLimits { max_pixels: 40_000_000 };
+
+/// The fixture photo (400 × 713) upscaled 4× (1600 × 2852) as a quality-90 JPEG: a "large upload".
+fn large_jpeg() -> Vec<u8> {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/original_image.jpg");
+    let photo = image::open(path).expect("fixture photo").into_rgb8();
+    let (w, h) = photo.dimensions();
+    let large = imageops::resize(&photo, 4 * w, 4 * h, FilterType::Triangle);
+    let mut out = Vec::new();
+    large.write_with_encoder(JpegEncoder::new_with_quality(&mut out, 90)).expect("JPEG encoding");
+    out
+}
+
+/// `jpeg` with an APP1 Exif segment carrying `Orientation` = `orientation`, right after SOI.
+fn with_exif_orientation(jpeg: &[u8], orientation: u16) -> Vec<u8> {
+    let mut tiff = b"MM\x00\x2A".to_vec();
+    tiff.extend_from_slice(&8u32.to_be_bytes());
+    tiff.extend_from_slice(&1u16.to_be_bytes());
+    tiff.extend_from_slice(&0x0112u16.to_be_bytes());
+    tiff.extend_from_slice(&3u16.to_be_bytes());
+    tiff.extend_from_slice(&1u32.to_be_bytes());
+    tiff.extend_from_slice(&orientation.to_be_bytes());
+    tiff.extend_from_slice(&[0, 0, 0, 0, 0, 0]);
+    let mut payload = b"Exif\x00\x00".to_vec();
+    payload.extend_from_slice(&tiff);
+    let mut out = jpeg[..2].to_vec();
+    out.extend_from_slice(&[0xFF, 0xE1]);
+    out.extend_from_slice(&((payload.len() + 2) as u16).to_be_bytes());
+    out.extend_from_slice(&payload);
+    out.extend_from_slice(&jpeg[2..]);
+    out
+}
+
+fn mean_abs_diff(a: &RgbImage, b: &RgbImage) -> f64 {
+    assert_eq!(a.dimensions(), b.dimensions());
+    let sum: u64 = a.as_raw().iter().zip(b.as_raw()).map(|(&x, &y)| u64::from(x.abs_diff(y))).sum();
+    sum as f64 / a.as_raw().len() as f64
+}
+
+#[test]
+fn scaled_decode_picks_the_smallest_scale_that_covers_the_request() {
+    let bytes = large_jpeg();
+    let full = decode_image(&bytes, &LIMITS).unwrap();
+    assert_eq!((full.width, full.height), (1600, 2852));
+    assert!(!full.is_reduced());
+    for (side, decoded) in
+        [(0, (1600, 2852)), (1600, (1600, 2852)), (1426, (1600, 2852)), (700, (400, 713)), (300, (400, 713))]
+    {
+        let d = decode_image_scaled(&bytes, &LIMITS, side).unwrap();
+        assert_eq!(d.rgb.dimensions(), decoded, "min side {side}");
+        assert_eq!((d.width, d.height), (1600, 2852), "the frame is the upload's");
+    }
+    // EXIF orientation 6 (rotate 90° clockwise) is applied to the reduced copy and the frame.
+    let rotated = with_exif_orientation(&bytes, 6);
+    let d = decode_image_scaled(&rotated, &LIMITS, 700).unwrap();
+    assert_eq!((d.orientation, d.width, d.height, d.rgb.dimensions()), (6, 2852, 1600, (713, 400)));
+    let f = decode_image(&rotated, &LIMITS).unwrap();
+    assert_eq!((f.orientation, f.width, f.height), (6, 2852, 1600));
+    let (nw, nh) = fit_within(2852, 1600, 700).unwrap();
+    assert!(mean_abs_diff(&downscale_area(&f.rgb, nw, nh), &downscale_area(&d.rgb, nw, nh)) < 1.0);
+}
+
+#[test]
+fn scaled_decode_then_area_downscale_matches_the_full_decode_within_a_grey_level() {
+    let bytes = large_jpeg();
+    let full = decode_image(&bytes, &LIMITS).unwrap().rgb;
+    for side in [700, 357] {
+        let scaled = decode_image_scaled(&bytes, &LIMITS, side).unwrap();
+        assert!(scaled.is_reduced());
+        let (nw, nh) = fit_within(1600, 2852, side).unwrap();
+        let diff = mean_abs_diff(&downscale_area(&full, nw, nh), &downscale_area(&scaled.rgb, nw, nh));
+        assert!(diff < 1.0, "min side {side}: mean |difference| {diff} grey levels");
+    }
+    // PNG has no scaled decoding: the full image comes back.
+    let mut png = Vec::new();
+    full.write_to(&mut Cursor::new(&mut png), ImageFormat::Png).unwrap();
+    assert_eq!(decode_image_scaled(&png, &LIMITS, 400).unwrap().rgb.dimensions(), (1600, 2852));
+}
+
+#[test]
+fn the_default_analysis_is_the_same_from_a_scaled_decode() {
+    let bytes = large_jpeg();
+    let mut options = Options::default_preset();
+    options.max_side_px = 512;
+    options.overlay_mode = OverlayMode::None;
+    let side = required_long_side_px(&options);
+    assert_eq!(side, 512);
+    let full = decode_image(&bytes, &LIMITS).unwrap().rgb;
+    let scaled = decode_image_scaled(&bytes, &LIMITS, side).unwrap();
+    assert_eq!(scaled.rgb.dimensions(), (400, 713), "1/4 scale");
+    // What `analyze` does with `max_side_px = 512`: the area downscale to 512 px, then the stages.
+    let (nw, nh) = fit_within(1600, 2852, 512).unwrap();
+    let at_size = Options { max_side_px: 0, ..options };
+    let a = analyze(&downscale_area(&full, nw, nh), &at_size).unwrap();
+    let b = analyze(&downscale_area(&scaled.rgb, nw, nh), &at_size).unwrap();
+    assert!(!a.branches.is_empty());
+    assert_eq!(a.branches.len(), b.branches.len());
+    for (x, y) in a.branches.iter().zip(&b.branches) {
+        let far = |p: plantbranch::pipeline::definitions::Point, q: plantbranch::pipeline::definitions::Point| {
+            (p.x - q.x).hypot(p.y - q.y)
+        };
+        // The input differs by ~0.3 grey levels on average; the progressive Hough moves a short,
+        // weak branch (≈ 40 px, 40 votes) by a few pixels and degrees under such noise.
+        assert!(far(x.start, y.start) < 8.0 && far(x.end, y.end) < 8.0, "{x:?} vs {y:?}");
+        assert!((x.theta_deg - y.theta_deg).abs() <= 5.0, "{x:?} vs {y:?}");
+    }
+}
