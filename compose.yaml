@@ -9,9 +9,10 @@ services:
       PLANTBRANCH_WORKERS: "2"
       PLANTBRANCH_QUEUE: "4"
       PLANTBRANCH_TIMEOUT_MS: "30000"
+      PLANTBRANCH_BODY_TIMEOUT_MS: "60000"
       PLANTBRANCH_LOG_FORMAT: json
     read_only: true
     cap_drop: [ALL]
     security_opt: ["no-new-privileges:true"]
-    stop_grace_period: 45s
+    stop_grace_period: 95s
     restart: unless-stopped

@@ -10,6 +10,7 @@ data:
   PLANTBRANCH_WORKERS: "2"
   PLANTBRANCH_QUEUE: "4"
   PLANTBRANCH_TIMEOUT_MS: "30000"
+  PLANTBRANCH_BODY_TIMEOUT_MS: "60000"
   PLANTBRANCH_LOG_FORMAT: "json"
   # Comma-separated exact origins (https://dash.example.org) or "*"; empty: no CORS headers.
   PLANTBRANCH_CORS_ORIGINS: ""

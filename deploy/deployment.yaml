@@ -17,8 +17,9 @@ spec:
       labels:
         app.kubernetes.io/name: plantbranch
     spec:
-      # Longer than PLANTBRANCH_TIMEOUT_MS (30 s) so in-flight analyses finish on SIGTERM.
-      terminationGracePeriodSeconds: 45
+      # Longer than PLANTBRANCH_BODY_TIMEOUT_MS (60 s) + PLANTBRANCH_TIMEOUT_MS (30 s), so an upload
+      # accepted before SIGTERM is read and analysed before the pod is killed.
+      terminationGracePeriodSeconds: 95
       automountServiceAccountToken: false
       securityContext:
         runAsNonRoot: true
