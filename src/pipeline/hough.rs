@@ -356,7 +356,8 @@ pub struct HoughSegment {
     pub theta_deg: f64,
     /// The peak's ρ, pixels.
     pub rho_px: f64,
-    /// The peak's votes (all pixels of the bin, not only this segment's).
+    /// The peak's votes (all pixels of the bin, not only this segment's; in the progressive search,
+    /// the bin's votes left when it was taken).
     pub votes: u32,
     /// The segment's pixels `[x, y]`, from `start` to `end` in houghlines' sorted order.
     pub pixels: Vec<[u32; 2]>,

@@ -1,9 +1,11 @@
 //! The numeric core: the branch pipeline, one module per stage, and the two presets.
 //!
 //! Stages, in order (Amean et al., ACRA 2013, Figure 2): [`gray`] → [`vesselness`] → [`threshold`]
-//! → [`components`] (size filter) → [`hough`] (transform, peaks, segments) → [`branches`] →
-//! [`overlay`]. [`analyze`] runs them all; each stage is also usable alone. This module depends on
-//! std, `image`, `imageproc` (drawing), `rayon` and `thiserror` only — nothing of HTTP or JSON.
+//! → [`components`] (size filter) → [`hough`] (transform, then peaks and segments, or
+//! [`progressive`] search) → [`branches`] → [`colour`] and [`tree`] (evidence a line is a branch of
+//! the plant) → [`overlay`]. [`analyze`] runs them all; each stage is also usable alone. This module
+//! depends on std, `image`, `imageproc` (drawing), `rayon`, `pulp` and `thiserror` — nothing of
+//! HTTP or JSON.
 
 pub mod branches;
 pub mod colour;
@@ -128,6 +130,9 @@ pub const MAX_SIGMAS: usize = 16;
 /// Most Hough accumulator cells (ρ bins × θ bins) an analysis may allocate: 40 M cells are 160 MB
 /// of `u32`, and peak finding keeps one working copy.
 pub const MAX_ACCUMULATOR_CELLS: u64 = 40_000_000;
+/// Most cells with [`LineSearch::Progressive`], which keeps per cell a working vote count, a flag
+/// and a queue entry besides the accumulator (≤ 17 bytes a cell: 170 MB at this limit).
+pub const MAX_PROGRESSIVE_CELLS: u64 = 10_000_000;
 /// The `default` preset's analysis resolution: photos are analysed with this longest side, so its
 /// pixel-valued parameters are fractions of the photo (a 12 MP photo and its 384×512 copy give the
 /// same branches).
@@ -388,7 +393,7 @@ pub fn analyze_with(photo: &RgbImage, options: &Options, control: &Control) -> R
     let downscaled = downscale_to_fit(photo, options.max_side_px);
     let analysed = downscaled.as_ref().unwrap_or(photo);
     let (aw, ah) = analysed.dimensions();
-    check_accumulator_size(aw, ah, &options.hough)?;
+    check_accumulator_size(aw, ah, &options.hough, options.line_search)?;
     let gray = gray::rgb_to_gray(analysed);
     let vesselness = vesselness::frangi(&gray, &options.frangi);
     timings.vesselness = t.elapsed();
@@ -413,7 +418,8 @@ pub fn analyze_with(photo: &RgbImage, options: &Options, control: &Control) -> R
         }
         LineSearch::Progressive => {
             let progressive = ProgressiveOptions { max_lines: options.peaks.num_peaks, ..options.progressive };
-            progressive::progressive_segments(&filtered, &accumulator, &options.segments, &progressive)
+            let stop = || control.cancel.is_some_and(|flag| flag.load(Ordering::Relaxed));
+            progressive::progressive_segments(&filtered, &accumulator, &options.segments, &progressive, &stop)
         }
     };
     timings.hough = t.elapsed();
@@ -454,15 +460,20 @@ pub fn analyze_with(photo: &RgbImage, options: &Options, control: &Control) -> R
 /// Refuses Hough resolutions whose accumulator for a `w × h` image exceeds
 /// [`MAX_ACCUMULATOR_CELLS`] (MATLAB `hough`'s sizes: `2·ceil(90/θstep)` angles,
 /// `2·ceil(D/ρstep) + 1` distances).
-fn check_accumulator_size(w: u32, h: u32, hough: &HoughOptions) -> Result<(), PipelineError> {
+fn check_accumulator_size(w: u32, h: u32, hough: &HoughOptions, search: LineSearch) -> Result<(), PipelineError> {
+    let limit = match search {
+        LineSearch::Peaks => MAX_ACCUMULATOR_CELLS,
+        LineSearch::Progressive => MAX_PROGRESSIVE_CELLS,
+    };
     let diagonal = f64::from(w.saturating_sub(1)).hypot(f64::from(h.saturating_sub(1)));
     let n_rho = 2.0 * (diagonal / hough.rho_step_px).ceil() + 1.0;
     let n_theta = 2.0 * (90.0 / hough.theta_step_deg).ceil();
-    if n_rho * n_theta > MAX_ACCUMULATOR_CELLS as f64 {
+    if n_rho * n_theta > limit as f64 {
         let value = format!("{} (with theta_step_deg = {})", hough.rho_step_px, hough.theta_step_deg);
         let allowed = format!(
-            "steps giving at most {MAX_ACCUMULATOR_CELLS} accumulator cells for this {w}×{h} image \
+            "steps giving at most {limit} accumulator cells ({} search) for this {w}×{h} image \
              (this needs {}); use coarser steps or a smaller max_side_px",
+            search.as_str(),
             n_rho * n_theta
         );
         return Err(PipelineError::invalid("rho_step_px", value, &allowed));
@@ -511,7 +522,13 @@ mod tests {
         assert!(
             matches!(analyze(&photo, &o), Err(PipelineError::InvalidParameter { name, .. }) if name == "rho_step_px")
         );
-        assert!(check_accumulator_size(4000, 3000, &Options::paper().hough).is_ok());
+        assert!(check_accumulator_size(4000, 3000, &Options::paper().hough, LineSearch::Peaks).is_ok());
+        // The progressive search keeps more per cell, so its limit is lower: 4000×3000 at 1°/1 px is
+        // 1.8 M cells (fine), at 0.25°/0.5 px 14.4 M (refused, though the peak search takes it).
+        let fine = HoughOptions { theta_step_deg: 0.25, rho_step_px: 0.5 };
+        assert!(check_accumulator_size(4000, 3000, &Options::paper().hough, LineSearch::Progressive).is_ok());
+        assert!(check_accumulator_size(4000, 3000, &fine, LineSearch::Progressive).is_err());
+        assert!(check_accumulator_size(4000, 3000, &fine, LineSearch::Peaks).is_ok());
     }
 
     #[test]

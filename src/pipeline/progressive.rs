@@ -6,7 +6,9 @@
 //! side branch, and the pixels of one thick branch vote for many neighbouring bins, which fill the
 //! peak list with near-duplicates of it. Here a line's pixels are gone before the next line is
 //! sought: the threshold is absolute (a bin's votes are the pixels on its line), and each pixel
-//! supports one line.
+//! of an accepted segment supports that line only (pixels of a bin too scattered to give a segment
+//! stay and may vote for a later line). The search ends after `max_lines` lines, when no bin has
+//! enough pixels left, or after 1024 + 64 per line bins that gave no segment (a bound on time).
 //!
 //! Reference: J. Matas, C. Galambos and J. Kittler, *Robust detection of lines using the progressive
 //! probabilistic Hough transform*, Computer Vision and Image Understanding 78(1), 119–137, 2000,
@@ -36,15 +38,33 @@ pub struct ProgressiveOptions {
     pub max_lines: usize,
 }
 
+/// Bins taken that gave no segment (too few or too scattered pixels) before the search gives up,
+/// per line sought, plus a fixed allowance: bounds the time on dense, fragmented masks (a request
+/// could otherwise walk every bin with `min_votes` votes).
+const FRUITLESS_PER_LINE: usize = 64;
+const FRUITLESS_BASE: usize = 1024;
+/// How often (bins taken) `stop` is asked.
+const STOP_EVERY: usize = 64;
+
 /// The segments of `mask`'s lines, strongest first, found progressively (module doc). `acc` must be
-/// [`hough_transform`](super::hough::hough_transform) of `mask`; it is not changed.
+/// [`hough_transform`](super::hough::hough_transform) of `mask`; it is not changed. `stop` is asked
+/// now and then; when it says yes the search ends with what it has (the caller cancels).
 pub fn progressive_segments(
     mask: &Mask,
     acc: &Accumulator,
     segments: &SegmentOptions,
     options: &ProgressiveOptions,
+    stop: &dyn Fn() -> bool,
 ) -> Vec<HoughSegment> {
-    search(mask, acc, segments, options).0
+    search(mask, acc, segments, options, stop).0
+}
+
+/// The fewest pixels a bin needs to give a segment of `min_length_px`: consecutive pixels of one
+/// piece are at most `fill_gap_px` (and at least 1) apart.
+fn pixels_needed(segments: &SegmentOptions) -> u32 {
+    let gap = segments.fill_gap_px.max(1.0);
+    let needed = (segments.min_length_px / gap).ceil() + 1.0;
+    if needed.is_finite() { needed.min(f64::from(u32::MAX)) as u32 } else { u32::MAX }
 }
 
 /// [`progressive_segments`], also returning the mask and the votes that are left.
@@ -53,14 +73,17 @@ fn search(
     acc: &Accumulator,
     segments: &SegmentOptions,
     options: &ProgressiveOptions,
+    stop: &dyn Fn() -> bool,
 ) -> (Vec<HoughSegment>, Mask, Vec<u32>) {
     let n_theta = acc.n_theta;
     let min_votes = options.min_votes.max(1);
+    // A bin with fewer pixels cannot give a segment; bins come largest first, so none after it can.
+    let useful = min_votes.max(pixels_needed(segments));
     let mut votes = acc.votes.clone();
     let mut dead = vec![false; votes.len()];
     // Largest votes first; on ties the lowest cell index (row-major ρ, θ), so the order is fixed.
-    let mut heap: BinaryHeap<(u32, Reverse<usize>)> =
-        votes.iter().enumerate().filter(|(_, v)| **v >= min_votes).map(|(i, &v)| (v, Reverse(i))).collect();
+    let mut heap: BinaryHeap<(u32, Reverse<u32>)> =
+        votes.iter().enumerate().filter(|(_, v)| **v >= useful).map(|(i, &v)| (v, Reverse(i as u32))).collect();
     let trig = trig_table(acc);
     // Bins are ρ bins of a pixel inside the image, so inside the accumulator (the transform's rule).
     let rho_bin =
@@ -68,20 +91,26 @@ fn search(
     let mut work = mask.clone();
     let mut on_line = Vec::new();
     let mut found = Vec::new();
-    let mut lines = 0;
+    let (mut lines, mut fruitless, mut taken) = (0, 0, 0usize);
+    let fruitless_limit = FRUITLESS_BASE + FRUITLESS_PER_LINE * options.max_lines;
 
-    while lines < options.max_lines {
+    while lines < options.max_lines && fruitless < fruitless_limit {
         let Some((stored, Reverse(cell))) = heap.pop() else { break };
+        let cell = cell as usize;
         if dead[cell] {
             continue;
         }
         let current = votes[cell];
         if current < stored {
             // Erasing took votes from this bin since it was queued: queue it again as it is now.
-            if current >= min_votes {
-                heap.push((current, Reverse(cell)));
+            if current >= useful {
+                heap.push((current, Reverse(cell as u32)));
             }
             continue;
+        }
+        taken += 1;
+        if taken % STOP_EVERY == 0 && stop() {
+            break;
         }
         dead[cell] = true;
         let peak = Peak { rho_index: cell / n_theta, theta_index: cell % n_theta, votes: current };
@@ -103,7 +132,11 @@ fn search(
                 }
             });
         }
-        lines += usize::from(!pieces.is_empty());
+        if pieces.is_empty() {
+            fruitless += 1;
+        } else {
+            lines += 1;
+        }
         found.extend(pieces);
     }
     (found, work, votes)
@@ -181,7 +214,7 @@ mod tests {
         let relative = extract_segments(&mask, &acc, &peaks, &SEGMENTS);
         assert!(relative.iter().all(|s| s.theta_deg.abs() < 5.0), "{relative:?}");
 
-        let found = progressive_segments(&mask, &acc, &SEGMENTS, &options(15));
+        let found = progressive_segments(&mask, &acc, &SEGMENTS, &options(15), &|| false);
         assert_eq!(found.len(), 2, "{found:?}");
         assert!(found[0].theta_deg.abs() < 1.0 && found[0].votes >= 130, "the stem first: {:?}", found[0]);
         assert!((found[1].theta_deg.abs() - 45.0).abs() <= 1.0, "then the branch: {:?}", found[1]);
@@ -196,7 +229,8 @@ mod tests {
             }
         }
         let acc = hough_transform(&m, &HOUGH);
-        let found = progressive_segments(&m, &acc, &SEGMENTS, &ProgressiveOptions { erase_px: 4.0, ..options(20) });
+        let found =
+            progressive_segments(&m, &acc, &SEGMENTS, &ProgressiveOptions { erase_px: 4.0, ..options(20) }, &|| false);
         assert_eq!(found.len(), 1, "{found:?}");
     }
 
@@ -204,20 +238,48 @@ mod tests {
     fn stops_at_min_votes_and_max_lines() {
         let mask = stem_and_branch();
         let acc = hough_transform(&mask, &HOUGH);
-        assert_eq!(progressive_segments(&mask, &acc, &SEGMENTS, &options(200)).len(), 0);
-        let one = progressive_segments(&mask, &acc, &SEGMENTS, &ProgressiveOptions { max_lines: 1, ..options(15) });
+        assert_eq!(progressive_segments(&mask, &acc, &SEGMENTS, &options(200), &|| false).len(), 0);
+        let one =
+            progressive_segments(&mask, &acc, &SEGMENTS, &ProgressiveOptions { max_lines: 1, ..options(15) }, &|| {
+                false
+            });
         assert_eq!(one.len(), 1);
         let empty = GrayImage::new(30, 20);
-        assert!(progressive_segments(&empty, &hough_transform(&empty, &HOUGH), &SEGMENTS, &options(1)).is_empty());
+        assert!(
+            progressive_segments(&empty, &hough_transform(&empty, &HOUGH), &SEGMENTS, &options(1), &|| false)
+                .is_empty()
+        );
     }
 
     #[test]
     fn erasing_takes_back_exactly_the_votes_of_the_erased_pixels() {
         let mask = stem_and_branch();
         let acc = hough_transform(&mask, &HOUGH);
-        let (found, left, votes) = search(&mask, &acc, &SEGMENTS, &options(15));
+        let (found, left, votes) = search(&mask, &acc, &SEGMENTS, &options(15), &|| false);
         assert_eq!(found.len(), 2);
         assert!(left.pixels().filter(|p| p[0] != 0).count() < mask.pixels().filter(|p| p[0] != 0).count() / 4);
         assert_eq!(votes, hough_transform(&left, &HOUGH).votes, "the votes left are the remaining pixels' votes");
+    }
+
+    #[test]
+    fn a_dense_mask_that_gives_no_segment_ends_quickly() {
+        // Every bin has votes, none can give a segment this long: no bin is even walked.
+        let full = GrayImage::from_pixel(200, 200, Luma([255]));
+        let acc = hough_transform(&full, &HOUGH);
+        let long = SegmentOptions { fill_gap_px: 1.0, min_length_px: 1e9 };
+        assert!(progressive_segments(&full, &acc, &long, &options(1), &|| false).is_empty());
+        // Bins that are walked but give nothing count against the bound, and `stop` ends it too.
+        let scattered = GrayImage::from_fn(200, 200, |x, y| Luma([if (x * 7 + y * 13) % 11 == 0 { 255 } else { 0 }]));
+        let acc = hough_transform(&scattered, &HOUGH);
+        let gapless = SegmentOptions { fill_gap_px: 0.0, min_length_px: 3.0 };
+        let calls = std::cell::Cell::new(0);
+        let stopped = progressive_segments(&scattered, &acc, &gapless, &options(1), &|| {
+            calls.set(calls.get() + 1);
+            true
+        });
+        assert!(stopped.is_empty() && calls.get() == 1, "asked {} times", calls.get());
+        assert_eq!(pixels_needed(&gapless), 4);
+        assert_eq!(pixels_needed(&long), 1_000_000_001);
+        assert_eq!(pixels_needed(&SegmentOptions { fill_gap_px: 0.5, min_length_px: f64::MAX }), u32::MAX);
     }
 }

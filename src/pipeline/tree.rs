@@ -3,7 +3,7 @@
 //!
 //! A branch *grows from* another when one of its ends (its base) lies within
 //! [`TreeOptions::attach_px`] of the other's segment (or the branch, extended beyond its base by
-//! twice that, runs into it), its other end (its tip) does not, and the tip is
+//! up to twice that, comes within half that of it), its other end (its tip) does not, and the tip is
 //! not below the base by more than a quarter of the branch's length (stems and branches grow up or
 //! sideways; a line hanging from a pot rim is the pot's side). The stem is the branch that most
 //! others grow from (ties: the longer), and the plant is every branch reached from it by growing
