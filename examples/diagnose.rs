@@ -41,14 +41,6 @@ struct Args {
     overlays: Option<PathBuf>,
 }
 
-/// Distance from `p` to the segment `a`–`b`.
-fn to_segment(p: Point, a: Point, b: Point) -> f64 {
-    let (dx, dy) = (b.x - a.x, b.y - a.y);
-    let len2 = dx * dx + dy * dy;
-    let t = if len2 == 0.0 { 0.0 } else { (((p.x - a.x) * dx + (p.y - a.y) * dy) / len2).clamp(0.0, 1.0) };
-    p.distance(Point::new(a.x + dx * t, a.y + dy * t))
-}
-
 fn nearest_edge(s: &Segment, edges: &[NonPlantEdge]) -> String {
     let mid = Point::new((s.start.x + s.end.x) / 2.0, (s.start.y + s.end.y) / 2.0);
     let angle = direction_deg(s.start, s.end);
@@ -56,7 +48,7 @@ fn nearest_edge(s: &Segment, edges: &[NonPlantEdge]) -> String {
         .iter()
         .map(|e| {
             let da = angle_difference_deg(angle, direction_deg(e.start, e.end));
-            (to_segment(mid, e.start, e.end), da, e.kind)
+            (mid.distance_to_segment(e.start, e.end), da, e.kind)
         })
         .min_by(|a, b| a.0.total_cmp(&b.0))
         .map(|(d, da, k)| format!("{k:?} at {d:.0} px, Δθ {da:.0}°"))

@@ -67,6 +67,15 @@ impl Point {
     pub fn distance(self, other: Point) -> f64 {
         (self.x - other.x).hypot(self.y - other.y)
     }
+
+    /// Euclidean distance to the nearest point of the segment `a`–`b` (to `a` if they coincide).
+    pub fn distance_to_segment(self, a: Point, b: Point) -> f64 {
+        let (dx, dy) = (b.x - a.x, b.y - a.y);
+        let len_sq = dx * dx + dy * dy;
+        let t =
+            if len_sq == 0.0 { 0.0 } else { (((self.x - a.x) * dx + (self.y - a.y) * dy) / len_sq).clamp(0.0, 1.0) };
+        self.distance(Point::new(a.x + dx * t, a.y + dy * t))
+    }
 }
 
 /// The direction of the segment from `a` to `b` as `angle_deg` (0° right, 90° up, in `[0, 180)`).

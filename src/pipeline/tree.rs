@@ -33,14 +33,6 @@ pub struct TreeOptions {
 /// Largest drop of a tip below its base, as a share of the branch's length.
 const MAX_DROOP: f64 = 0.25;
 
-/// Distance from `p` to the segment `a`–`b`.
-fn distance_to_segment(p: Point, a: Point, b: Point) -> f64 {
-    let (dx, dy) = (b.x - a.x, b.y - a.y);
-    let len_sq = dx * dx + dy * dy;
-    let t = if len_sq == 0.0 { 0.0 } else { (((p.x - a.x) * dx + (p.y - a.y) * dy) / len_sq).clamp(0.0, 1.0) };
-    p.distance(Point::new(a.x + dx * t, a.y + dy * t))
-}
-
 /// How far a base may stop short of its parent along the branch's own direction, as a multiple of
 /// `attach_px`: near a junction the vesselness is low (the Hessian there is not line-like), so a
 /// thick branch's segment often starts a little away from the stem, pointing at it.
@@ -48,8 +40,8 @@ const REACH: f64 = 2.0;
 
 /// Whether `child` grows from `parent` (module doc).
 fn grows_from(child: &Branch, parent: &Branch, attach_px: f64) -> bool {
-    let d_start = distance_to_segment(child.start, parent.start, parent.end);
-    let d_end = distance_to_segment(child.end, parent.start, parent.end);
+    let d_start = child.start.distance_to_segment(parent.start, parent.end);
+    let d_end = child.end.distance_to_segment(parent.start, parent.end);
     let ((base, d_base), (tip, d_tip)) = if d_start <= d_end {
         ((child.start, d_start), (child.end, d_end))
     } else {
@@ -71,7 +63,7 @@ fn grows_from(child: &Branch, parent: &Branch, attach_px: f64) -> bool {
     let steps = (REACH * attach_px).ceil() as usize;
     (1..=steps).any(|k| {
         let p = Point::new(base.x + ux * k as f64, base.y + uy * k as f64);
-        distance_to_segment(p, parent.start, parent.end) <= attach_px / 2.0
+        p.distance_to_segment(parent.start, parent.end) <= attach_px / 2.0
     })
 }
 
