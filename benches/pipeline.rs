@@ -12,11 +12,22 @@ use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_m
 use image::imageops::FilterType;
 use image::{ImageFormat, RgbImage};
 use plantbranch::params;
-use plantbranch::pipeline::decode::{DecodeLimits, decode_image, decode_image_scaled, required_long_side_px};
+use plantbranch::pipeline::decode::{
+    DecodeLimits, DecodedImage, decode_image, decode_image_scaled, required_long_side_px,
+};
 use plantbranch::pipeline::{Options, analyze, branches, components, gray, hough, threshold, vesselness};
 use plantbranch::report::{build_report, encode_png};
 
 const SIZES: [(u32, u32); 3] = [(384, 512), (1024, 768), (4000, 3000)];
+
+/// The rest of a request after decoding (started at `started`): analysis, overlay PNG, the JSON.
+fn analyze_to_json(decoded: &DecodedImage, options: &Options, started: std::time::Instant) -> Vec<u8> {
+    let decode = started.elapsed();
+    let analysis = analyze(&decoded.rgb, options).unwrap();
+    let png = analysis.overlay.as_ref().map(encode_png);
+    let report = build_report(&analysis, options, decode, decoded.orientation, png.as_deref(), started.elapsed());
+    serde_json::to_vec(&report).unwrap()
+}
 
 fn photo(w: u32, h: u32) -> RgbImage {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/original_image.jpg");
@@ -99,18 +110,7 @@ fn whole_request(c: &mut Criterion) {
                 b.iter(|| {
                     let started = std::time::Instant::now();
                     let decoded = decode_image(black_box(&bytes), &DecodeLimits { max_pixels: 40_000_000 }).unwrap();
-                    let decode = started.elapsed();
-                    let analysis = analyze(&decoded.rgb, &options).unwrap();
-                    let png = analysis.overlay.as_ref().map(encode_png);
-                    let report = build_report(
-                        &analysis,
-                        &options,
-                        decode,
-                        decoded.orientation,
-                        png.as_deref(),
-                        started.elapsed(),
-                    );
-                    serde_json::to_vec(&report).unwrap()
+                    analyze_to_json(&decoded, &options, started)
                 })
             });
             // JSON without the overlay, the JPEG decoded at the smallest DCT scale that
@@ -124,18 +124,7 @@ fn whole_request(c: &mut Criterion) {
                         let started = std::time::Instant::now();
                         let limits = DecodeLimits { max_pixels: 40_000_000 };
                         let decoded = decode_image_scaled(black_box(&bytes), &limits, side).unwrap();
-                        let decode = started.elapsed();
-                        let analysis = analyze(&decoded.rgb, &options).unwrap();
-                        let png = analysis.overlay.as_ref().map(encode_png);
-                        let report = build_report(
-                            &analysis,
-                            &options,
-                            decode,
-                            decoded.orientation,
-                            png.as_deref(),
-                            started.elapsed(),
-                        );
-                        serde_json::to_vec(&report).unwrap()
+                        analyze_to_json(&decoded, &options, started)
                     })
                 });
             }
