@@ -6,6 +6,9 @@
 //! counts, every unmatched found segment (with the nearest non-plant edge) and every missed true
 //! branch. `--overlays DIR` writes each listed photo (JPEG) and
 //! an overlay PNG with truth (white), matched found (blue) and unmatched found (red).
+//! A missed branch that the same preset finds with the plant-tree filter off (`attach_px=0`) is
+//! marked `tree:` with the gap from its nearer end to the nearest kept branch, in analysis pixels
+//! (the unit of `attach_px`), and whether its tip hangs below its base.
 
 use std::path::PathBuf;
 
@@ -16,6 +19,7 @@ use plantbranch::eval::LIGHT_LEVELS;
 use plantbranch::eval::scene::{NonPlantEdge, Scene, SizeSet, scene_specs};
 use plantbranch::eval::score::{Segment, TOLERANCE, angle_difference_deg, match_segments};
 use plantbranch::params::{RawValue, options_from_pairs};
+use plantbranch::pipeline::branches::Branch;
 use plantbranch::pipeline::definitions::{Point, direction_deg};
 use plantbranch::pipeline::{OverlayMode, analyze};
 
@@ -55,6 +59,16 @@ fn nearest_edge(s: &Segment, edges: &[NonPlantEdge]) -> String {
         .unwrap_or_else(|| "-".into())
 }
 
+/// Why the plant-tree filter dropped `b`: the gap from its nearer end to the nearest kept branch
+/// (times `scale`, into analysis pixels) and whether its tip hangs below its base.
+fn tree_gap(b: &Branch, kept: &[Branch], scale: f64) -> String {
+    let gap = |p: Point| kept.iter().map(|k| p.distance_to_segment(k.start, k.end)).fold(f64::INFINITY, f64::min);
+    let (gs, ge) = (gap(b.start), gap(b.end));
+    let (base, tip, g) = if gs <= ge { (b.start, b.end, gs) } else { (b.end, b.start, ge) };
+    let droop = (tip.y - base.y) / b.length_px().max(1e-9);
+    format!("   tree: base {:.0} px from the plant, droop {droop:.2}, len {:.0} px", g * scale, b.length_px() * scale)
+}
+
 fn main() -> Result<(), String> {
     let args = Args::parse();
     let mut pairs = vec![("preset", RawValue::Text(&args.base))];
@@ -64,6 +78,8 @@ fn main() -> Result<(), String> {
     }
     let mut options = options_from_pairs(pairs).map_err(|e| e.to_string())?;
     options.overlay_mode = OverlayMode::None;
+    let mut tree_off = options.clone();
+    tree_off.tree.attach_px = 0.0;
     if let Some(dir) = &args.overlays {
         std::fs::create_dir_all(dir).map_err(|e| e.to_string())?;
     }
@@ -108,9 +124,26 @@ fn main() -> Result<(), String> {
                     nearest_edge(f, &truth.non_plant_edges)
                 );
             }
-            for (_, t) in truth.branches.iter().enumerate().filter(|(j, _)| !pairs.iter().any(|p| p.1 == *j)) {
+            let missed: Vec<usize> = (0..truth.branches.len()).filter(|j| !pairs.iter().any(|p| p.1 == *j)).collect();
+            let untreed = if missed.is_empty() || options.tree.attach_px <= 0.0 {
+                None
+            } else {
+                let all = analyze(&photo.image, &tree_off).map_err(|e| e.to_string())?;
+                let segments: Vec<Segment> = all.branches.iter().map(Segment::from).collect();
+                let pairs = match_segments(&segments, &truth.branches, &TOLERANCE);
+                Some((all, pairs))
+            };
+            for j in missed {
+                let t = &truth.branches[j];
+                let why = untreed
+                    .as_ref()
+                    .and_then(|(all, pairs)| pairs.iter().find(|p| p.1 == j).map(|p| &all.branches[p.0]))
+                    .map(|b| {
+                        tree_gap(b, &analysis.branches, f64::from(analysis.analysed_width) / f64::from(truth.width))
+                    })
+                    .unwrap_or_default();
                 println!(
-                    "   missed {:?} θ {:>6.1}° len {:>5.0} width {:.1} ({:.0},{:.0})–({:.0},{:.0})",
+                    "   missed {:?} θ {:>6.1}° len {:>5.0} width {:.1} ({:.0},{:.0})–({:.0},{:.0}){why}",
                     t.kind,
                     t.angle_deg(),
                     t.length_px(),

@@ -30,12 +30,12 @@ struct Floors {
 }
 
 const DEFAULT_FLOORS: Floors = Floors {
-    exact_count_rate: 0.75,         // measured 0.806
-    mean_detection_pct: 92.0,       // measured 97.2
+    exact_count_rate: 0.94,         // measured 1.000 (34 of 36 images still pass)
+    mean_detection_pct: 95.0,       // measured 100.0
     precision: 0.95,                // measured 1.000
-    recall: 0.92,                   // measured 0.970
-    illumination_stability: 0.86,   // measured 0.917
-    max_mean_abs_count_error: 0.45, // measured 0.19
+    recall: 0.95,                   // measured 1.000
+    illumination_stability: 0.91,   // measured 1.000 (one scene of 12 may differ)
+    max_mean_abs_count_error: 0.25, // measured 0.00
 };
 
 #[test]

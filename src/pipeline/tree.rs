@@ -3,7 +3,7 @@
 //!
 //! A branch *grows from* another when one of its ends (its base) lies within
 //! [`TreeOptions::attach_px`] of the other's segment (or the branch, extended beyond its base by
-//! up to twice that, comes within half that of it), its other end (its tip) does not, and the tip is
+//! up to six times that, comes within half that of it), its other end (its tip) does not, and the tip is
 //! not below the base by more than a quarter of the branch's length (stems and branches grow up or
 //! sideways; a line hanging from a pot rim is the pot's side). The stem is the branch that most
 //! others grow from (ties: the longer), and the plant is every branch reached from it by growing
@@ -34,9 +34,12 @@ pub struct TreeOptions {
 const MAX_DROOP: f64 = 0.25;
 
 /// How far a base may stop short of its parent along the branch's own direction, as a multiple of
-/// `attach_px`: near a junction the vesselness is low (the Hessian there is not line-like), so a
-/// thick branch's segment often starts a little away from the stem, pointing at it.
-const REACH: f64 = 2.0;
+/// `attach_px`: near a junction the vesselness is low (the Hessian there is not line-like), and a
+/// leaf lying across a branch near the stem breaks its pixels, so a branch's segment often starts
+/// away from the stem, pointing at it. Harness (`examples/tune.rs`, seeds 1, 3, 7, 11 × 40 scenes
+/// × 3 lights, mean exact-count rate): 2 → 0.812, 4 → 0.869, 5 → 0.881, 6 → 0.887, 7 → 0.881,
+/// unlimited → 0.842 (a stem then reaches down to the pot's bottom edge, and the pot joins the plant).
+const REACH: f64 = 6.0;
 
 /// Whether `child` grows from `parent` (module doc).
 fn grows_from(child: &Branch, parent: &Branch, attach_px: f64) -> bool {
@@ -141,6 +144,16 @@ mod tests {
         let side = branch((102.0, 300.0), (40.0, 220.0));
         assert_eq!(plant_tree(&[a, stem, side], &TreeOptions { attach_px: 0.0 }), vec![0, 1, 2]);
         assert_eq!(plant_tree(&[], &ON), Vec::<usize>::new());
+    }
+
+    #[test]
+    fn a_branch_pointing_at_the_stem_may_stop_short_of_it() {
+        // attach 8 → reach 6 × 8 = 48 px along the branch's own direction.
+        let stem = branch((100.0, 400.0), (100.0, 100.0));
+        let near = branch((140.0, 300.0), (240.0, 250.0)); // base ≈ 40 px short, pointing at the stem
+        let far = branch((160.0, 200.0), (260.0, 150.0)); // ≈ 60 px short
+        let parallel = branch((130.0, 150.0), (130.0, 110.0)); // beside the stem, pointing along it
+        assert_eq!(plant_tree(&[stem, near, far, parallel], &ON), vec![0, 1]);
     }
 
     #[test]
