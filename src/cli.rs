@@ -1,7 +1,7 @@
 //! `plantbranch analyze`: one photo from disk, the analysis JSON on stdout (DESIGN.md §3).
 
 use std::fs;
-use std::io::BufWriter;
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -9,9 +9,9 @@ use clap::Args;
 
 use crate::npy::write_npy;
 use crate::params::{self, RawValue};
-use crate::pipeline::decode::{DecodeLimits, decode_image};
+use crate::pipeline::decode::{DecodeLimits, decode_image_scaled, required_long_side_px};
 use crate::pipeline::overlay::draw_segments;
-use crate::pipeline::{Control, OverlayMode, StageCapture, Stages, analyze_with};
+use crate::pipeline::{Control, OverlayMode, StageCapture, Stages, analyze_in_frame};
 use crate::report::{build_report, encode_png};
 
 /// Arguments of `plantbranch analyze`.
@@ -55,11 +55,14 @@ pub fn run_analyze(args: &AnalyzeArgs) -> Result<(), String> {
     }
     let bytes = fs::read(&args.image).map_err(|e| format!("cannot read {}: {e}", args.image.display()))?;
     let t = Instant::now();
-    let decoded = decode_image(&bytes, &DecodeLimits { max_pixels: args.max_pixels })
-        .map_err(|e| format!("{}: {e}", args.image.display()))?;
+    // As the service: a large JPEG is decoded at reduced scale when the analysis and overlay allow.
+    let decoded =
+        decode_image_scaled(&bytes, &DecodeLimits { max_pixels: args.max_pixels }, required_long_side_px(&options))
+            .map_err(|e| format!("{}: {e}", args.image.display()))?;
     let decode_time = t.elapsed();
     let capture = if args.dump.is_some() { StageCapture::Keep } else { StageCapture::Discard };
-    let analysis = analyze_with(&decoded.rgb, &options, &Control { cancel: None, capture })
+    let frame = (decoded.width, decoded.height);
+    let analysis = analyze_in_frame(&decoded.rgb, frame, &options, &Control { cancel: None, capture })
         .map_err(|e| format!("{}: {e}", args.image.display()))?;
     let overlay_png = analysis.overlay.as_ref().filter(|_| wants_overlay).map(encode_png);
     if let (Some(path), Some(png)) = (&args.overlay, &overlay_png) {
@@ -71,8 +74,8 @@ pub fn run_analyze(args: &AnalyzeArgs) -> Result<(), String> {
     }
     let report = build_report(&analysis, &options, decode_time, decoded.orientation, None, started.elapsed());
     let json = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
-    println!("{json}");
-    Ok(())
+    // Not `println!`, which panics when the reader has gone (`plantbranch analyze … | head`).
+    writeln!(std::io::stdout().lock(), "{json}").map_err(|e| format!("cannot write the analysis to stdout: {e}"))
 }
 
 /// Writes the stage files of DESIGN.md §3 into `dir` (created if missing).

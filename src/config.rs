@@ -29,6 +29,13 @@ pub struct ServeArgs {
     /// Analyses admitted to wait for a worker beyond those running; more get 503 [default: 2 × workers].
     #[arg(long, env = "PLANTBRANCH_QUEUE", value_parser = clap::value_parser!(u32).range(0..=65536))]
     pub queue: Option<u32>,
+    /// Longest a request that finds every analysis slot taken waits for one to free before its 503,
+    /// milliseconds (0: refuse at once). Nothing of its body is read while it waits. The wait lets
+    /// a request in when a slot frees meanwhile, and paces clients that retry the moment they are
+    /// refused, whose refusals would otherwise take the CPU from the analyses.
+    #[arg(long, env = "PLANTBRANCH_ADMISSION_WAIT_MS", default_value_t = 50,
+          value_parser = clap::value_parser!(u64).range(0..=60_000))]
+    pub admission_wait_ms: u64,
     /// Longest an analysis may take, queueing included, milliseconds (then 504).
     #[arg(long, env = "PLANTBRANCH_TIMEOUT_MS", default_value_t = 30_000,
           value_parser = clap::value_parser!(u64).range(1..))]
@@ -194,6 +201,9 @@ pub struct PoolConfig {
     pub workers: usize,
     /// Analyses waiting for a worker beyond `workers`; more are refused with 503.
     pub queue: usize,
+    /// Longest a request waits for a free slot (`workers + queue`) before it is refused; zero
+    /// refuses at once.
+    pub admission_wait: Duration,
 }
 
 /// Logging.
@@ -218,7 +228,7 @@ impl From<ServeArgs> for Config {
                 timeout: Duration::from_millis(args.timeout_ms),
                 body_timeout: Duration::from_millis(args.body_timeout_ms),
             },
-            pool: PoolConfig { workers, queue },
+            pool: PoolConfig { workers, queue, admission_wait: Duration::from_millis(args.admission_wait_ms) },
             log: LogConfig { format: args.log_format },
             cors: args.cors_origins,
             api_keys: args.api_keys,
@@ -235,6 +245,7 @@ impl Default for Config {
             max_pixels: 40_000_000,
             workers: None,
             queue: None,
+            admission_wait_ms: 50,
             timeout_ms: 30_000,
             body_timeout_ms: 60_000,
             log_format: LogFormat::Text,
@@ -270,6 +281,7 @@ mod tests {
         assert_eq!(default.limits.timeout, Duration::from_secs(30));
         assert_eq!(default.limits.body_timeout, Duration::from_secs(60));
         assert_eq!(default.pool.queue, 2 * default.pool.workers);
+        assert_eq!(default.pool.admission_wait, Duration::from_millis(50));
     }
 
     #[test]
@@ -282,6 +294,8 @@ mod tests {
             "3",
             "--queue",
             "0",
+            "--admission-wait-ms",
+            "0",
             "--timeout-ms",
             "5",
             "--body-timeout-ms",
@@ -290,12 +304,13 @@ mod tests {
             "json",
         ]);
         let c = Config::from(args.serve);
-        assert_eq!(c.pool, PoolConfig { workers: 3, queue: 0 });
+        assert_eq!(c.pool, PoolConfig { workers: 3, queue: 0, admission_wait: Duration::ZERO });
         assert_eq!(c.limits.timeout, Duration::from_millis(5));
         assert_eq!(c.limits.body_timeout, Duration::from_millis(250));
         assert_eq!(c.log.format, LogFormat::Json);
         assert!(Probe::try_parse_from(["plantbranch", "--workers", "0"]).is_err());
         assert!(Probe::try_parse_from(["plantbranch", "--body-timeout-ms", "0"]).is_err());
+        assert!(Probe::try_parse_from(["plantbranch", "--admission-wait-ms", "60001"]).is_err());
     }
 
     #[test]

@@ -70,6 +70,7 @@ pub async fn run(
         %addr,
         workers = config.pool.workers,
         queue = config.pool.queue,
+        admission_wait_ms = config.pool.admission_wait.as_millis() as u64,
         max_body_bytes = config.limits.max_body_bytes,
         max_pixels = config.limits.max_pixels,
         timeout_ms = config.limits.timeout.as_millis() as u64,

@@ -114,3 +114,21 @@ fn bad_input_exits_non_zero_with_one_line() {
         assert!(out.stdout.is_empty());
     }
 }
+
+#[test]
+fn a_closed_stdout_is_an_error_message_not_a_panic() {
+    // `plantbranch analyze … | head -1`: the reader is gone before the JSON is written.
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let out = bin()
+        .args(["analyze", &fixture("original_img.jpg").display().to_string()])
+        .stdout(writer)
+        .stderr(std::process::Stdio::piped())
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(stderr.contains("cannot write the analysis to stdout"), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
+}

@@ -8,7 +8,7 @@ use image::imageops::{self, FilterType};
 use image::{ImageFormat, RgbImage};
 use plantbranch::pipeline::decode::{DecodeLimits, decode_image, decode_image_scaled, required_long_side_px};
 use plantbranch::pipeline::resize::{downscale_area, fit_within};
-use plantbranch::pipeline::{Options, OverlayMode, analyze};
+use plantbranch::pipeline::{Control, Options, OverlayMode, analyze, analyze_in_frame};
 
 const LIMITS: DecodeLimits = DecodeLimits { max_pixels: 40_000_000 };
 
@@ -116,4 +116,35 @@ fn the_default_analysis_is_the_same_from_a_scaled_decode() {
         assert!(far(x.start, y.start) < 8.0 && far(x.end, y.end) < 8.0, "{x:?} vs {y:?}");
         assert!((x.theta_deg - y.theta_deg).abs() <= 5.0, "{x:?} vs {y:?}");
     }
+}
+
+#[test]
+fn the_service_path_from_a_scaled_decode_reports_the_uploads_frame() {
+    // What `POST /v1/analyze` and `plantbranch analyze` do: decode at the scale the options allow,
+    // then analyse in the upload's frame.
+    let bytes = large_jpeg();
+    let mut options = Options::default_preset();
+    options.overlay.max_side_px = 400;
+    let full = decode_image(&bytes, &LIMITS).unwrap();
+    let scaled = decode_image_scaled(&bytes, &LIMITS, required_long_side_px(&options)).unwrap();
+    assert!(scaled.is_reduced());
+    let a = analyze(&full.rgb, &options).unwrap();
+    let frame = (scaled.width, scaled.height);
+    let b = analyze_in_frame(&scaled.rgb, frame, &options, &Control::default()).unwrap();
+    assert_eq!((b.width, b.height), (1600, 2852));
+    assert_eq!((a.analysed_width, a.analysed_height), (b.analysed_width, b.analysed_height));
+    let overlay = |x: &plantbranch::pipeline::Analysis| x.overlay.as_ref().unwrap().dimensions();
+    assert_eq!(overlay(&a), overlay(&b));
+    assert_eq!(overlay(&b), fit_within(1600, 2852, 400).unwrap());
+    assert!(!a.branches.is_empty());
+    assert_eq!(a.branches.len(), b.branches.len());
+    // The same branches in upload pixels: ends within 2 % of the diagonal.
+    let tolerance = 0.02 * 1600f64.hypot(2852.0);
+    for (x, y) in a.branches.iter().zip(&b.branches) {
+        let ends = [(x.start, y.start), (x.end, y.end)];
+        assert!(ends.iter().all(|(p, q)| p.distance(*q) < tolerance), "{x:?} vs {y:?}");
+    }
+    // A photo already the size of its frame is analysed as by `analyze`.
+    let c = analyze_in_frame(&full.rgb, (full.width, full.height), &options, &Control::default()).unwrap();
+    assert_eq!(a.branches, c.branches);
 }

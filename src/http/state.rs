@@ -2,9 +2,10 @@
 //! draining flag readiness reports.
 //!
 //! CPU work never runs on a tokio worker (DESIGN.md §6): a request first takes an admission
-//! [`Permit`] (at most `workers + queue` exist; none free → 503), then its job runs on a dedicated
-//! rayon pool of `workers` threads and answers through a oneshot channel. The job keeps its permit
-//! until it really finishes, even when the client has gone or the request timed out.
+//! [`Permit`] (at most `workers + queue` exist; none free within the admission wait → 503), then
+//! its job runs on a dedicated rayon pool of `workers` threads and answers through a oneshot
+//! channel. The job keeps its permit until it really finishes, even when the client has gone or the
+//! request timed out.
 
 use std::any::Any;
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -42,7 +43,7 @@ impl AppState {
             .build()
             .map_err(std::io::Error::other)?;
         let metrics = Arc::new(Metrics::new());
-        let admission = Admission::new(workers + config.pool.queue, workers);
+        let admission = Admission::new(workers + config.pool.queue, workers, config.pool.admission_wait);
         Ok(AppState { inner: Arc::new(Inner { config, admission, pool, metrics, draining: AtomicBool::new(false) }) })
     }
 
@@ -145,13 +146,21 @@ pub fn panic_message(payload: &(dyn Any + Send)) -> String {
     }
 }
 
-/// The bounded admission in front of the CPU pool: `workers + queue` permits.
+/// The bounded admission in front of the CPU pool: `workers + queue` permits, and a short wait
+/// for one before a request is refused.
+///
+/// The wait matters under a closed-loop overload (clients that send again the moment they are
+/// refused): refusing at once let the refusals themselves, each a parsed request and a drained
+/// body, take the CPU from the analyses. A waiting request is only a parked task: its body is not
+/// read, so buffered bodies stay bounded by the permits.
 #[derive(Debug)]
 pub struct Admission {
     semaphore: Arc<Semaphore>,
     capacity: usize,
     workers: usize,
+    wait: Duration,
     queued: Arc<AtomicUsize>,
+    waiting: AtomicUsize,
 }
 
 /// The right to run one analysis; released when dropped.
@@ -161,18 +170,49 @@ pub struct Permit {
 }
 
 impl Admission {
-    fn new(capacity: usize, workers: usize) -> Admission {
+    fn new(capacity: usize, workers: usize, wait: Duration) -> Admission {
         Admission {
             semaphore: Arc::new(Semaphore::new(capacity)),
             capacity,
             workers,
+            wait,
             queued: Arc::new(AtomicUsize::new(0)),
+            waiting: AtomicUsize::new(0),
         }
     }
 
     /// A permit if one is free, at once; `None` means overloaded.
     pub fn try_admit(&self) -> Option<Permit> {
         self.semaphore.clone().try_acquire_owned().ok().map(|p| Permit { _permit: p })
+    }
+
+    /// A permit if one is free now or frees within the admission wait, at most `budget`; `None`
+    /// means overloaded. Waiters get freed permits first come, first served, before any later
+    /// request; a waiter dropped (its client left) leaves the line.
+    pub async fn admit(&self, budget: Duration) -> Option<Permit> {
+        if let Some(permit) = self.try_admit() {
+            return Some(permit);
+        }
+        let wait = self.wait.min(budget);
+        if wait.is_zero() {
+            return None;
+        }
+        let _waiting = CountWhileAlive::new(&self.waiting);
+        match tokio::time::timeout(wait, self.semaphore.clone().acquire_owned()).await {
+            Ok(Ok(permit)) => Some(Permit { _permit: permit }),
+            // Timed out, or the semaphore was closed (it never is).
+            _ => None,
+        }
+    }
+
+    /// Requests waiting for a permit right now.
+    pub fn waiting(&self) -> usize {
+        self.waiting.load(Ordering::SeqCst)
+    }
+
+    /// The longest a request waits for a permit before it is refused.
+    pub fn wait(&self) -> Duration {
+        self.wait
     }
 
     /// Permits not held right now.
@@ -193,5 +233,21 @@ impl Admission {
     /// A `Retry-After` hint, seconds: about one analysis time per queued job per worker.
     pub fn retry_after_s(&self) -> u64 {
         1 + (self.capacity / self.workers.max(1)) as u64
+    }
+}
+
+/// Counts itself in `counter` from creation until dropped.
+struct CountWhileAlive<'a>(&'a AtomicUsize);
+
+impl<'a> CountWhileAlive<'a> {
+    fn new(counter: &'a AtomicUsize) -> CountWhileAlive<'a> {
+        counter.fetch_add(1, Ordering::SeqCst);
+        CountWhileAlive(counter)
+    }
+}
+
+impl Drop for CountWhileAlive<'_> {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::SeqCst);
     }
 }

@@ -378,9 +378,22 @@ pub fn analyze(photo: &RgbImage, options: &Options) -> Result<Analysis, Pipeline
 
 /// [`analyze`] with cancellation and stage capture.
 pub fn analyze_with(photo: &RgbImage, options: &Options, control: &Control) -> Result<Analysis, PipelineError> {
+    analyze_in_frame(photo, photo.dimensions(), options, control)
+}
+
+/// [`analyze_with`] for a `photo` that may be a reduced copy of an upload of `frame = (width,
+/// height)` pixels (a DCT-scaled JPEG decode, [`decode::decode_image_scaled`]): the analysis copy
+/// and the overlay have the sizes the full upload would give them, and every coordinate is in the
+/// upload's pixels. With `frame` = the photo's size this is [`analyze_with`].
+pub fn analyze_in_frame(
+    photo: &RgbImage,
+    frame: (u32, u32),
+    options: &Options,
+    control: &Control,
+) -> Result<Analysis, PipelineError> {
     options.validate()?;
-    let (width, height) = photo.dimensions();
-    if width == 0 || height == 0 {
+    let (width, height) = frame;
+    if width == 0 || height == 0 || photo.width() == 0 || photo.height() == 0 {
         return Err(PipelineError::TooSmall { width, height, min_side: 1 });
     }
     let check = || match control.cancel {
@@ -390,7 +403,7 @@ pub fn analyze_with(photo: &RgbImage, options: &Options, control: &Control) -> R
     let mut timings = StageTimings::default();
 
     let t = Instant::now();
-    let downscaled = downscale_to_fit(photo, options.max_side_px);
+    let downscaled = downscale_to_fit(photo, frame, options.max_side_px);
     let analysed = downscaled.as_ref().unwrap_or(photo);
     let (aw, ah) = analysed.dimensions();
     check_accumulator_size(aw, ah, &options.hough, options.line_search)?;
@@ -438,12 +451,12 @@ pub fn analyze_with(photo: &RgbImage, options: &Options, control: &Control) -> R
         found = kept.iter().map(|&i| found[i].clone()).collect();
     }
     let branches: Vec<Branch> =
-        if downscaled.is_some() { found.iter().map(|b| b.mapped(to_photo)).collect() } else { found };
+        if (aw, ah) != (width, height) { found.iter().map(|b| b.mapped(to_photo)).collect() } else { found };
     timings.branches = t.elapsed();
 
     let t = Instant::now();
     let overlay = match options.overlay_mode {
-        OverlayMode::Inline => Some(overlay::draw_overlay(photo, &branches, &options.overlay)),
+        OverlayMode::Inline => Some(overlay::draw_overlay_in_frame(photo, frame, &branches, &options.overlay)),
         OverlayMode::None => None,
     };
     timings.overlay = t.elapsed();
@@ -481,11 +494,13 @@ fn check_accumulator_size(w: u32, h: u32, hough: &HoughOptions, search: LineSear
     Ok(())
 }
 
-/// A copy of `photo` whose longest side is `max_side_px`, or `None` when it already fits (or
-/// `max_side_px` is 0).
-fn downscale_to_fit(photo: &RgbImage, max_side_px: u32) -> Option<RgbImage> {
-    let (w, h) = photo.dimensions();
-    resize::fit_within(w, h, max_side_px).map(|(nw, nh)| resize::downscale_area(photo, nw, nh))
+/// A copy of `photo` (a reduced copy of an upload of `frame` pixels, or the upload) whose longest
+/// side is `max_side_px`, or `None` when the upload already fits (or `max_side_px` is 0). A reduced
+/// photo already that size (or, by rounding, smaller) is analysed as it is.
+fn downscale_to_fit(photo: &RgbImage, frame: (u32, u32), max_side_px: u32) -> Option<RgbImage> {
+    let (nw, nh) = resize::fit_within(frame.0, frame.1, max_side_px)?;
+    let (pw, ph) = photo.dimensions();
+    (pw >= nw && ph >= nh && (pw, ph) != (nw, nh)).then(|| resize::downscale_area(photo, nw, nh))
 }
 
 #[cfg(test)]

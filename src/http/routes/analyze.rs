@@ -13,8 +13,8 @@ use crate::http::dto::{AnalyzeRequest, Representation};
 use crate::http::error::{ApiError, Problem};
 use crate::http::extractors::{read_analyze_body, read_analyze_head};
 use crate::http::state::{AppState, JobError};
-use crate::pipeline::decode::{DecodeLimits, decode_image};
-use crate::pipeline::{Control, OverlayMode, PipelineError, StageCapture, analyze_with};
+use crate::pipeline::decode::{DecodeLimits, decode_image_scaled, required_long_side_px};
+use crate::pipeline::{Control, OverlayMode, PipelineError, StageCapture, analyze_in_frame};
 use crate::report::{AnalysisReport, build_report, encode_png};
 use crate::telemetry::Rejection;
 
@@ -88,7 +88,7 @@ struct Answer {
             body = Problem, content_type = "application/problem+json",
             example = json!({"type": "https://plantbranch.dev/problems/image-too-large", "title": "Image too large", "status": 422,
                              "detail": "the image is too large: 100000×100000 pixels exceeds the limit of 40000000 pixels"})),
-        (status = 503, description = "Every analysis slot is taken; retry later",
+        (status = 503, description = "Every analysis slot is taken, and none freed within the admission wait (`--admission-wait-ms`); retry later",
             headers(("Retry-After" = u64, description = "Seconds to wait")),
             body = Problem, content_type = "application/problem+json"),
         (status = 504, description = "The analysis outlived the timeout", body = Problem, content_type = "application/problem+json"),
@@ -110,12 +110,14 @@ pub async fn analyze(State(state): State<AppState>, req: Request) -> Result<Resp
         }
     };
     // Admitted before the body is read: buffered bodies are bounded by `workers + queue`, and an
-    // overloaded service refuses at once instead of after a 20 MB upload.
-    let Some(permit) = state.admission().try_admit() else {
+    // overloaded service refuses within the short admission wait instead of after a 20 MB upload.
+    // The wait is queueing, so it counts against the analysis timeout.
+    let Some(permit) = state.admission().admit(limits.timeout).await else {
         state.metrics().record_rejection(Rejection::Overloaded);
         discard_body(req, &limits);
         return Err(ApiError::Overloaded { retry_after_s: state.admission().retry_after_s() });
     };
+    let timeout = limits.timeout.saturating_sub(started.elapsed());
     let read = tokio::time::timeout(limits.body_timeout, read_analyze_body(req, head, limits.max_body_bytes));
     let AnalyzeRequest { image, mut options, representation } = match read.await {
         Ok(read) => read.inspect_err(|e| count_rejection(&state, e))?,
@@ -133,11 +135,13 @@ pub async fn analyze(State(state): State<AppState>, req: Request) -> Result<Resp
     let job_state = state.clone();
     let job = move |cancel: &std::sync::atomic::AtomicBool| -> Result<Answer, PipelineError> {
         let t = Instant::now();
-        let decoded = decode_image(&image, &DecodeLimits { max_pixels: limits.max_pixels })?;
+        // A large JPEG is decoded at reduced scale when the analysis and overlay sizes allow.
+        let limits_px = DecodeLimits { max_pixels: limits.max_pixels };
+        let decoded = decode_image_scaled(&image, &limits_px, required_long_side_px(&options))?;
         drop(image);
         let decode = t.elapsed();
         let control = Control { cancel: Some(cancel), capture: StageCapture::Discard };
-        let analysis = analyze_with(&decoded.rgb, &options, &control)?;
+        let analysis = analyze_in_frame(&decoded.rgb, (decoded.width, decoded.height), &options, &control)?;
         let t = Instant::now();
         let png = analysis.overlay.as_ref().map(encode_png);
         let encode = t.elapsed();
@@ -153,7 +157,7 @@ pub async fn analyze(State(state): State<AppState>, req: Request) -> Result<Resp
         };
         Ok(Answer { body, count })
     };
-    let answer = match state.run_job(permit, limits.timeout, job).await {
+    let answer = match state.run_job(permit, timeout, job).await {
         Ok(Ok(answer)) => answer,
         Ok(Err(PipelineError::Cancelled)) | Err(JobError::TimedOut) => {
             state.metrics().record_rejection(Rejection::Timeout);
