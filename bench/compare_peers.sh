@@ -71,6 +71,6 @@ for image in sorted({k[1] for k in t}, key=lambda s: int(s.split("x")[0]) * int(
             r1 = f"{b / a1:.1f}×" if a1 else "–"
             print(f"| {image} | {p} | {label} | {peer_name} | {a:.3f} | {a1:.3f} | {b:.3f} | {b / a:.1f}× | {r1} |")
 print("\n¹ ours: decode → analysis → JSON with the overlay PNG inline (the shipped preset).")
-print("² peers: cv2.imdecode → rgb2gray → frangi → threshold_otsu → remove_small_objects → hough_line → "
-      "hough_line_peaks; no overlay, no JSON.")
+print("² peers: cv2.imdecode → (default: cv2.resize INTER_AREA to 512 px) → rgb2gray → frangi (default: σ 2) → "
+      "threshold_otsu → remove_small_objects → hough_line → hough_line_peaks; no overlay, no JSON.")
 EOF

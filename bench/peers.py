@@ -3,7 +3,10 @@
 
 Usage: peers.py --mask-dir DIR [--runs N] IMAGE...
 
-For each image and preset (paper: sigmas [0.55], gamma 7; default: sigmas [1,2,3,4], gamma auto):
+For each image and preset, mirroring ours as shipped (src/pipeline/mod.rs `Options::paper` and
+`Options::default_preset`): paper: sigmas [0.55], gamma 7, full size; default: one sigma 2, gamma
+auto (half the largest Hessian norm, as our c = auto), the photo first area-downscaled
+(cv2.INTER_AREA) to a longest side of 512 px when larger (`ANALYSIS_SIDE_PX`):
   scikit-image  frangi(black_ridges=True) -> threshold_otsu -> remove_small_objects(50, 8-connected)
                 -> hough_line (1 degree, 1 px) -> hough_line_peaks(num_peaks=20)
   OpenCV        cv2.HoughLines(rho=1, theta=1 degree) on the same mask as ours (mask_{preset}_{W}x{H}.png
@@ -28,8 +31,8 @@ from skimage.morphology import remove_small_objects
 from skimage.transform import hough_line, hough_line_peaks
 
 PRESETS = {
-    "paper": {"sigmas": [0.55], "gamma": 7.0, "peak_ratio": 0.5},
-    "default": {"sigmas": [1, 2, 3, 4], "gamma": None, "peak_ratio": 0.3},
+    "paper": {"sigmas": [0.55], "gamma": 7.0, "peak_ratio": 0.5, "max_side_px": 0},
+    "default": {"sigmas": [2.0], "gamma": None, "peak_ratio": 0.3, "max_side_px": 512},
 }
 THETAS = np.deg2rad(np.arange(-90.0, 90.0, 1.0))
 
@@ -75,8 +78,18 @@ def sk_hough(mask, ratio):
     return hough_line_peaks(h, theta, d, num_peaks=20, threshold=ratio * h.max())
 
 
+def fit_within(rgb, max_side_px):
+    """The photo area-downscaled so that its longest side is max_side_px (0: never), as ours."""
+    h, w = rgb.shape[:2]
+    if max_side_px == 0 or max(w, h) <= max_side_px:
+        return rgb
+    scale = max_side_px / max(w, h)
+    size = (max(1, round(w * scale)), max(1, round(h * scale)))
+    return cv2.resize(rgb, size, interpolation=cv2.INTER_AREA)
+
+
 def pipeline(data, p):
-    v = vessel(gray255(decode(data)), p)
+    v = vessel(gray255(fit_within(decode(data), p["max_side_px"])), p)
     mask = size_filter(v > threshold_otsu(v))
     return sk_hough(mask, p["peak_ratio"])
 

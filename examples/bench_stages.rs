@@ -8,7 +8,12 @@
 //! cargo run --release --example bench_stages -- decode IMAGE [--runs 11]       # full and DCT-scaled decode
 //! cargo run --release --example bench_stages -- fixture IN OUT.jpg WIDTH HEIGHT  # as benches/pipeline.rs
 //! cargo run --release --example bench_stages -- loop IMAGE [--runs 200] [--preset default] [--scaled] [--pool] [--portable]  # for profilers
+//! cargo run --release --example bench_stages -- digest IMAGE... [--pool]  # a hash of every stage's output, per preset and size
 //! ```
+//!
+//! `digest` is the before/after check of speed work: a change that keeps every number keeps every
+//! line of its output (the overlay is hashed as decoded pixels, so a different PNG encoding of the
+//! same pixels gives the same digest; the PNG's size is printed beside it).
 //!
 //! `--scaled` (and the `whole_scaled` stage) runs the request path with the decode-time
 //! downscaling the service uses once `pipeline::analyze` takes the upload's frame
@@ -139,6 +144,75 @@ fn whole_request(bytes: &[u8], options: &Options) -> Vec<u8> {
     let png = analysis.overlay.as_ref().map(encode_png);
     let report = build_report(&analysis, options, decode, decoded.orientation, png.as_deref(), started.elapsed());
     serde_json::to_vec(&report).unwrap()
+}
+
+/// FNV-1a over `bytes`: a stable digest for comparing outputs across builds.
+fn fnv1a(bytes: impl IntoIterator<Item = u8>) -> u64 {
+    bytes.into_iter().fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
+}
+
+fn digest_f32(values: &[f32]) -> u64 {
+    fnv1a(values.iter().flat_map(|v| v.to_bits().to_le_bytes()))
+}
+
+/// One line per preset and analysis size: digests of every stage, the branches and the overlay.
+fn digest(path: &Path) {
+    use plantbranch::pipeline::{Control, StageCapture, analyze_with};
+    let bytes = std::fs::read(path).expect("readable image");
+    let rgb = decode_image(&bytes, &LIMITS).expect("decodable image").rgb;
+    let name = format!("{}x{}", rgb.width(), rgb.height());
+    for preset in ["paper", "default"] {
+        let shipped = params::options_from_pairs([("preset", params::RawValue::Text(preset))]).unwrap();
+        for max_side in [shipped.max_side_px, 256] {
+            let o = Options { max_side_px: max_side, ..shipped.clone() };
+            let control = Control { cancel: None, capture: StageCapture::Keep };
+            let a = analyze_with(&rgb, &o, &control).unwrap();
+            let s = a.stages.as_ref().expect("stages kept");
+            let segments: Vec<u8> = s
+                .segments
+                .iter()
+                .flat_map(|g| {
+                    let head = [g.start[0], g.start[1], g.end[0], g.end[1], g.votes, g.pixels.len() as u32];
+                    head.into_iter()
+                        .flat_map(u32::to_le_bytes)
+                        .chain(g.theta_deg.to_le_bytes())
+                        .chain(g.rho_px.to_le_bytes())
+                        .chain(g.pixels.iter().flat_map(|p| p.iter().flat_map(|c| c.to_le_bytes())))
+                        .collect::<Vec<u8>>()
+                })
+                .collect();
+            let branches: Vec<u8> = a
+                .branches
+                .iter()
+                .flat_map(|b| {
+                    [b.theta_deg, b.rho_px, b.start.x, b.start.y, b.end.x, b.end.y]
+                        .into_iter()
+                        .flat_map(f64::to_le_bytes)
+                        .chain(b.votes.to_le_bytes())
+                        .collect::<Vec<u8>>()
+                })
+                .collect();
+            let overlay = a.overlay.as_ref().expect("overlay drawn");
+            let png = encode_png(overlay);
+            let decoded =
+                image::load_from_memory_with_format(&png, ImageFormat::Png).expect("our PNG decodes").into_rgb8();
+            assert_eq!(&decoded, overlay, "the PNG decodes to the overlay");
+            let line = json!({
+                "image": name, "preset": preset, "max_side_px": max_side,
+                "gray": format!("{:016x}", digest_f32(s.gray.as_raw())),
+                "vesselness": format!("{:016x}", digest_f32(s.vesselness.as_raw())),
+                "level": s.threshold_level.to_bits(),
+                "mask": format!("{:016x}", fnv1a(s.mask.as_raw().iter().copied())),
+                "filtered": format!("{:016x}", fnv1a(s.filtered.as_raw().iter().copied())),
+                "votes": format!("{:016x}", fnv1a(s.accumulator.votes.iter().flat_map(|v| v.to_le_bytes()))),
+                "segments": format!("{}:{:016x}", s.segments.len(), fnv1a(segments)),
+                "branches": format!("{}:{:016x}", a.branches.len(), fnv1a(branches)),
+                "overlay": format!("{:016x}", fnv1a(overlay.as_raw().iter().copied())),
+                "png_bytes": png.len(),
+            });
+            println!("{line}");
+        }
+    }
 }
 
 fn overlay_methods(path: &Path, runs: usize) {
@@ -274,6 +348,10 @@ fn main() {
             "overlay" => overlay_methods(path, runs.unwrap_or(11)),
             "png" => png_settings(path, runs.unwrap_or(11)),
             "decode" => decode_only(path, runs.unwrap_or(11)),
+            "digest" if pool => {
+                rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("a thread").install(|| digest(path))
+            }
+            "digest" => digest(path),
             "loop" => {
                 // The whole request path, over and over: a target for perf / callgrind.
                 let bytes = std::fs::read(path).expect("readable image");

@@ -56,7 +56,103 @@ pub fn label_components(mask: &Mask, connectivity: Connectivity) -> (Vec<u32>, V
 }
 
 /// MATLAB `bwareaopen`: the mask with only the components of at least `min_area_px` pixels.
+///
+/// Works on runs (maximal horizontal stretches of foreground) rather than pixels: each run is
+/// joined (union–find) with the runs of the row above it touches under `connectivity`, each
+/// component's size is the sum of its runs' lengths, and the runs of the components kept are
+/// written back. Masks are sparse, so this touches each foreground run a few times instead of every
+/// pixel's neighbours; the components, hence the result, are those of [`label_components`]
+/// (tested against [`remove_small_components_reference`]).
 pub fn remove_small_components(mask: &Mask, options: &SizeFilterOptions) -> Mask {
+    let (w, h) = (mask.width() as usize, mask.height() as usize);
+    let mut out = vec![0u8; w * h];
+    if w == 0 || h == 0 {
+        return Mask::from_raw(mask.width(), mask.height(), out).expect("one value per pixel");
+    }
+    let fg = mask.as_raw();
+    // Runs `[start, end)` of the whole mask in raster order; `row_first[y]` indexes row y's first.
+    let mut runs: Vec<(u32, u32)> = Vec::new();
+    let mut row_first = Vec::with_capacity(h + 1);
+    for row in fg.chunks_exact(w) {
+        row_first.push(runs.len());
+        push_runs(row, &mut runs);
+    }
+    row_first.push(runs.len());
+    // Under 8-connectivity a run touches those of the row above that overlap it widened by one.
+    let reach = u32::from(options.connectivity == Connectivity::Eight);
+    let mut parent: Vec<u32> = (0..runs.len() as u32).collect();
+    for y in 1..h {
+        let (above, here) = (row_first[y - 1]..row_first[y], row_first[y]..row_first[y + 1]);
+        let mut a = above.start;
+        for r in here {
+            let (start, end) = runs[r];
+            // Runs above that end before this one starts (less the reach) touch no later run either.
+            while a < above.end && runs[a].1 + reach <= start {
+                a += 1;
+            }
+            let mut k = a;
+            while k < above.end && runs[k].0 < end + reach {
+                union(&mut parent, r, k);
+                k += 1;
+            }
+        }
+    }
+    let mut size = vec![0u32; runs.len()];
+    for (r, &(start, end)) in runs.iter().enumerate() {
+        size[find(&mut parent, r)] += end - start;
+    }
+    for (y, row) in out.chunks_exact_mut(w).enumerate() {
+        for r in row_first[y]..row_first[y + 1] {
+            if size[find(&mut parent, r)] >= options.min_area_px {
+                let (start, end) = runs[r];
+                row[start as usize..end as usize].fill(255);
+            }
+        }
+    }
+    Mask::from_raw(mask.width(), mask.height(), out).expect("one value per pixel")
+}
+
+/// The runs `[start, end)` of non-zero values in `row`, appended to `runs`. All-zero stretches are
+/// skipped 16 bytes at a time (a vectorised test).
+fn push_runs(row: &[u8], runs: &mut Vec<(u32, u32)>) {
+    const SKIP: usize = 16;
+    let mut x = 0;
+    while x < row.len() {
+        if row[x] == 0 {
+            if x % SKIP == 0 && row.len() - x >= SKIP && row[x..x + SKIP].iter().all(|&v| v == 0) {
+                x += SKIP;
+            } else {
+                x += 1;
+            }
+            continue;
+        }
+        let start = x;
+        while x < row.len() && row[x] != 0 {
+            x += 1;
+        }
+        runs.push((start as u32, x as u32));
+    }
+}
+
+/// The root of `i`'s set, halving the path on the way.
+fn find(parent: &mut [u32], mut i: usize) -> usize {
+    while parent[i] as usize != i {
+        let grand = parent[parent[i] as usize];
+        parent[i] = grand;
+        i = grand as usize;
+    }
+    i
+}
+
+/// Joins the sets of `a` and `b` (the smaller root index becomes the root).
+fn union(parent: &mut [u32], a: usize, b: usize) {
+    let (ra, rb) = (find(parent, a), find(parent, b));
+    let (lo, hi) = if ra < rb { (ra, rb) } else { (rb, ra) };
+    parent[hi] = lo as u32;
+}
+
+/// [`remove_small_components`] from [`label_components`], pixel by pixel: the reference.
+pub fn remove_small_components_reference(mask: &Mask, options: &SizeFilterOptions) -> Mask {
     let (labels, sizes) = label_components(mask, options.connectivity);
     let data =
         labels.iter().map(|&l| if l != 0 && sizes[l as usize] >= options.min_area_px { 255 } else { 0 }).collect();
@@ -93,6 +189,35 @@ mod tests {
         assert_eq!(ascii(&remove_small_components(&m, &keep3)), vec!["##...", "#....", "....."]);
         let keep0 = SizeFilterOptions { min_area_px: 0, connectivity: Connectivity::Eight };
         assert_eq!(remove_small_components(&m, &keep0), m);
+    }
+
+    #[test]
+    fn runs_equal_the_pixel_reference() {
+        // Pseudo-random masks of several densities and shapes, odd values as foreground too.
+        let mut state = 0x9E37_79B9u32;
+        for (w, h, density) in
+            [(1, 1, 50), (1, 40, 50), (40, 1, 50), (17, 5, 30), (64, 48, 10), (97, 61, 45), (200, 150, 20)]
+        {
+            let data = (0..w * h)
+                .map(|_| {
+                    state ^= state << 13;
+                    state ^= state >> 17;
+                    state ^= state << 5;
+                    if state % 100 < density { (state >> 8) as u8 | 1 } else { 0 }
+                })
+                .collect();
+            let m = Mask::from_raw(w, h, data).unwrap();
+            for connectivity in [Connectivity::Four, Connectivity::Eight] {
+                for min_area_px in [0, 1, 2, 5, 50] {
+                    let o = SizeFilterOptions { min_area_px, connectivity };
+                    assert_eq!(
+                        remove_small_components(&m, &o),
+                        remove_small_components_reference(&m, &o),
+                        "{w}×{h} {o:?}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

@@ -30,6 +30,7 @@
 use rayon::prelude::*;
 
 use super::definitions::Mask;
+use super::vesselness::simd::dispatch;
 
 /// Resolution of the Hough accumulator.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -114,7 +115,7 @@ fn theta_vector_deg(step: f64) -> Vec<f64> {
 }
 
 /// The per-bin constants of the ρ binning (module doc): `(ρ_first, slope)`.
-fn rho_binning(rhos_px: &[f64]) -> (f64, f64) {
+pub(super) fn rho_binning(rhos_px: &[f64]) -> (f64, f64) {
     match rhos_px {
         [] => (0.0, 1.0),
         // One bin (a 1×1 image): every ρ is 0, any finite slope does.
@@ -140,13 +141,6 @@ pub(super) fn trig_table(acc: &Accumulator) -> Vec<(f64, f64)> {
     acc.thetas_deg.iter().map(|&t| cos_sin(t)).collect()
 }
 
-/// The 0-based ρ bin of `acc` that a pixel at normal distance `rho` votes in (module doc, *Binning*),
-/// the bin [`hough_transform`] counts it in.
-pub(super) fn rho_bin_index(acc: &Accumulator, rho: f64) -> usize {
-    let (rho_first, slope) = rho_binning(&acc.rhos_px);
-    floor_to_u32(rho_bin_f64(rho, rho_first, slope)) as usize
-}
-
 /// `⌊v⌋` for `0 ≤ v < 2³¹`, in a form that vectorises on baseline x86-64.
 ///
 /// A saturating `v as u32` compiles to one scalar conversion per lane there and kept the voting
@@ -163,10 +157,53 @@ fn floor_to_u32(v: f64) -> u32 {
 
 /// The 0-based ρ bin of every pixel at one θ, into `bins`. Kept apart from the counting (a scatter)
 /// so that it vectorises.
+#[inline(always)]
 fn rho_bins(xs: &[f64], ys: &[f64], (cos_t, sin_t): (f64, f64), (rho_first, slope): (f64, f64), bins: &mut [u32]) {
     for ((bin, &x), &y) in bins.iter_mut().zip(xs).zip(ys) {
         *bin = floor_to_u32(rho_bin_f64(x * cos_t + y * sin_t, rho_first, slope));
     }
+}
+
+/// Whether [`tally`] adds votes or takes them back.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Tally {
+    /// One vote more per θ column.
+    Add,
+    /// One vote less per θ column (saturating at 0).
+    Remove,
+}
+
+/// Adds (or removes) the votes of the pixels `(xs[k], ys[k])` in `votes`, row-major ρ × θ with
+/// `trig.len()` columns (`trig[t]` = `(cos θ, sin θ)` of column `t`): per θ column, every pixel's ρ
+/// bin (module doc, *Binning*) into `bins`, then one count per pixel. `bins` is scratch.
+///
+/// The bin loop runs under [`dispatch`] (4 `f64` lanes with AVX2 instead of 2); the products and
+/// sums are the same IEEE operations in any width (Rust never fuses them), so the bins are too.
+pub(super) fn tally(
+    votes: &mut [u32],
+    trig: &[(f64, f64)],
+    binning: (f64, f64),
+    (xs, ys): (&[f64], &[f64]),
+    bins: &mut Vec<u32>,
+    tally: Tally,
+) {
+    let n_theta = trig.len();
+    bins.resize(xs.len(), 0);
+    dispatch(
+        #[inline(always)]
+        || {
+            for (t, &cs) in trig.iter().enumerate() {
+                rho_bins(xs, ys, cs, binning, bins);
+                match tally {
+                    Tally::Add => bins.iter().for_each(|&bin| votes[bin as usize * n_theta + t] += 1),
+                    Tally::Remove => bins.iter().for_each(|&bin| {
+                        let v = &mut votes[bin as usize * n_theta + t];
+                        *v = v.saturating_sub(1);
+                    }),
+                }
+            }
+        },
+    );
 }
 
 /// MATLAB `hough(BW, 'ThetaResolution', …, 'RhoResolution', …)`: every foreground pixel of `mask`
@@ -203,13 +240,7 @@ pub fn hough_transform(mask: &Mask, options: &HoughOptions) -> Accumulator {
 
     let mut votes = vec![0u32; n_rho * n_theta];
     if xs.len() * n_theta < PARALLEL_MIN_VOTES {
-        let mut bins = vec![0u32; xs.len()];
-        for (t, &cs) in trig.iter().enumerate() {
-            rho_bins(&xs, &ys, cs, binning, &mut bins);
-            for &bin in &bins {
-                votes[bin as usize * n_theta + t] += 1;
-            }
-        }
+        tally(&mut votes, &trig, binning, (&xs, &ys), &mut Vec::new(), Tally::Add);
     } else {
         // Each task owns whole θ columns of a column-major copy, then whole row bands of the result:
         // the same counts as the serial loop, in any schedule.
@@ -217,7 +248,10 @@ pub fn hough_transform(mask: &Mask, options: &HoughOptions) -> Accumulator {
         by_theta.par_chunks_mut(n_rho).zip(trig.par_iter()).for_each_init(
             || vec![0u32; xs.len()],
             |bins, (column, &cs)| {
-                rho_bins(&xs, &ys, cs, binning, bins);
+                dispatch(
+                    #[inline(always)]
+                    || rho_bins(&xs, &ys, cs, binning, bins),
+                );
                 for &bin in bins.iter() {
                     column[bin as usize] += 1;
                 }

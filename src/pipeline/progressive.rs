@@ -23,7 +23,8 @@ use std::collections::BinaryHeap;
 
 use super::definitions::Mask;
 use super::hough::{
-    Accumulator, HoughSegment, Peak, SegmentOptions, pixels_in_bin, rho_bin_index, split_into_segments, trig_table,
+    Accumulator, HoughSegment, Peak, SegmentOptions, Tally, pixels_in_bin, rho_binning, split_into_segments, tally,
+    trig_table,
 };
 
 /// Tunables of [`progressive_segments`].
@@ -85,9 +86,9 @@ fn search(
     let mut heap: BinaryHeap<(u32, Reverse<u32>)> =
         votes.iter().enumerate().filter(|(_, v)| **v >= useful).map(|(i, &v)| (v, Reverse(i as u32))).collect();
     let trig = trig_table(acc);
-    // Bins are ρ bins of a pixel inside the image, so inside the accumulator (the transform's rule).
-    let rho_bin =
-        |x: u32, y: u32, (cos_t, sin_t): (f64, f64)| rho_bin_index(acc, f64::from(x) * cos_t + f64::from(y) * sin_t);
+    let binning = rho_binning(&acc.rhos_px);
+    // The pixels erased for one bin, whose votes are then taken back all at once (vectorised).
+    let (mut erased_x, mut erased_y, mut bins) = (Vec::new(), Vec::new(), Vec::new());
     let mut work = mask.clone();
     let mut on_line = Vec::new();
     let mut found = Vec::new();
@@ -126,12 +127,15 @@ fn search(
         );
         for piece in &pieces {
             erase_near(&mut work, piece, options.erase_px, |x, y| {
-                for (t, &cs) in trig.iter().enumerate() {
-                    let v = &mut votes[rho_bin(x, y, cs) * n_theta + t];
-                    *v = v.saturating_sub(1);
-                }
+                erased_x.push(f64::from(x));
+                erased_y.push(f64::from(y));
             });
         }
+        // Bins are ρ bins of a pixel inside the image, so inside the accumulator (the transform's
+        // rule), and each erased pixel voted once per column: the counts stay exact.
+        tally(&mut votes, &trig, binning, (&erased_x, &erased_y), &mut bins, Tally::Remove);
+        erased_x.clear();
+        erased_y.clear();
         if pieces.is_empty() {
             fruitless += 1;
         } else {

@@ -4,6 +4,7 @@
 //! 9(1), 1979, doi:10.1109/TSMC.1979.4310076; MATLAB `graythresh` and `im2bw` documentation.
 
 use super::definitions::{GrayF32, Mask};
+use super::vesselness::simd::dispatch;
 
 /// How the vesselness (in `[0, 1]`) is turned into a mask.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -20,10 +21,7 @@ pub enum ThresholdMethod {
 /// 0–255); non-finite values count as 0. When several bins share the maximal between-class variance
 /// their mean index is used; when no finite maximum exists (a constant image) the level is 0.
 pub fn otsu_level(image: &GrayF32) -> f32 {
-    let mut counts = [0u64; 256];
-    for &v in image.as_raw() {
-        counts[quantise(v)] += 1;
-    }
+    let counts = histogram(image.as_raw());
     let total = image.as_raw().len() as f64;
     if total == 0.0 {
         return 0.0;
@@ -54,16 +52,72 @@ pub fn otsu_level(image: &GrayF32) -> f32 {
 
 /// `im2uint8`'s level of `v`: `round(255·v)` half away from zero, clamped to 0–255; 0 for a
 /// non-finite `v`. Written without `f32::round`, which is a library call on baseline x86-64
-/// (a third of the stage's time): for `0 ≤ x ≤ 255` both `trunc(x)` and `x − trunc(x)` are exact,
-/// so comparing the fraction with ½ rounds exactly as `round` does.
+/// (a third of the stage's time), and without a float-to-integer conversion, which costs several
+/// instructions a lane in vector code: adding 2²³ to `0 ≤ x ≤ 255` leaves its nearest integer in
+/// the low mantissa bits; one less when that rounded up gives `⌊x⌋`, and both `⌊x⌋` and `x − ⌊x⌋`
+/// are exact, so comparing the fraction with ½ rounds exactly as `round` does (tested).
 #[inline(always)]
 fn quantise(v: f32) -> usize {
-    if !v.is_finite() {
-        return 0;
-    }
+    const TWO_POW_23: f32 = 8_388_608.0;
     let x = (255.0 * v).clamp(0.0, 255.0);
-    let whole = x as u32;
-    (whole + u32::from(x - whole as f32 >= 0.5)) as usize
+    let shifted = x + TWO_POW_23;
+    let nearest = shifted - TWO_POW_23;
+    let rounded_up = nearest > x;
+    let floor = nearest - if rounded_up { 1.0 } else { 0.0 };
+    let whole = (shifted.to_bits() & 0x1ff).wrapping_sub(u32::from(rounded_up));
+    let level = whole + u32::from(x - floor >= 0.5);
+    (if v.is_finite() { level } else { 0 }) as usize
+}
+
+/// Values quantised per block of [`histogram`].
+const BLOCK: usize = 1024;
+/// Blocks between flushes of [`histogram`]'s `u32` tables into the `u64` counts.
+const FLUSH_EVERY_BLOCKS: usize = 1 << 20;
+
+/// The 256-bin histogram of [`quantise`]`(v)` over `values`.
+///
+/// Block by block: the levels are computed first, 8 lanes wide under [`dispatch`] (the same
+/// operations per value as `quantise` alone), then counted into four interleaved tables, so that
+/// runs of equal levels — most of a vesselness map is 0 — do not wait on one counter's previous
+/// increment.
+fn histogram(values: &[f32]) -> [u64; 256] {
+    let mut counts = [0u64; 256];
+    let mut levels = [0u8; BLOCK];
+    let mut tables = [[0u32; 256]; 4];
+    for (k, block) in values.chunks(BLOCK).enumerate() {
+        let levels = &mut levels[..block.len()];
+        dispatch(
+            #[inline(always)]
+            || {
+                for (level, &v) in levels.iter_mut().zip(block) {
+                    *level = quantise(v) as u8;
+                }
+            },
+        );
+        let quads = levels.chunks_exact(4);
+        for &l in quads.remainder() {
+            tables[0][usize::from(l)] += 1;
+        }
+        for quad in quads {
+            for (table, &l) in tables.iter_mut().zip(quad) {
+                table[usize::from(l)] += 1;
+            }
+        }
+        // A table counts at most BLOCK / 4 + 3 values a block: flush long before u32 overflows.
+        if k % FLUSH_EVERY_BLOCKS == FLUSH_EVERY_BLOCKS - 1 {
+            flush(&mut tables, &mut counts);
+        }
+    }
+    flush(&mut tables, &mut counts);
+    counts
+}
+
+fn flush(tables: &mut [[u32; 256]; 4], counts: &mut [u64; 256]) {
+    for table in tables.iter_mut() {
+        for (c, t) in counts.iter_mut().zip(table.iter_mut()) {
+            *c += u64::from(std::mem::take(t));
+        }
+    }
 }
 
 /// The level `method` selects for `image`.
@@ -76,7 +130,11 @@ pub fn threshold_level(image: &GrayF32, method: ThresholdMethod) -> f32 {
 
 /// MATLAB `im2bw(image, level)`: foreground (255) where the value is strictly greater than `level`.
 pub fn binarize(image: &GrayF32, level: f32) -> Mask {
-    let data = image.as_raw().iter().map(|&v| if v > level { 255 } else { 0 }).collect();
+    let mut data = Vec::with_capacity(image.as_raw().len());
+    dispatch(
+        #[inline(always)]
+        || data.extend(image.as_raw().iter().map(|&v| if v > level { 255u8 } else { 0 })),
+    );
     Mask::from_raw(image.width(), image.height(), data).expect("one mask value per pixel")
 }
 
@@ -124,6 +182,25 @@ mod tests {
         for v in positives.chain(ties).chain([f32::NAN, f32::INFINITY, f32::NEG_INFINITY, f32::MAX, -0.0]) {
             assert_eq!(quantise(v), reference(v), "{v:e}");
         }
+    }
+
+    #[test]
+    fn histogram_counts_each_value_once() {
+        // More than one block, a partial last block, every level, non-finite values.
+        let values: Vec<f32> = (0..5000u32)
+            .map(|i| match i % 997 {
+                0 => f32::NAN,
+                1 => f32::INFINITY,
+                _ => (i % 263) as f32 / 257.0,
+            })
+            .collect();
+        let mut reference = [0u64; 256];
+        for &v in &values {
+            reference[quantise(v)] += 1;
+        }
+        assert_eq!(histogram(&values), reference);
+        assert_eq!(crate::pipeline::vesselness::simd::with_portable_code(|| histogram(&values)), reference);
+        assert_eq!(histogram(&[]), [0u64; 256]);
     }
 
     #[test]

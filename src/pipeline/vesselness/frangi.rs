@@ -8,6 +8,7 @@ use rayon::prelude::*;
 use super::hessian::{Execution, HessianRow, ROWS_PER_TASK, RowScratch, SeparableHessian, eigenvalues};
 use super::kernels::ScaleKernels;
 use super::simd::dispatch;
+use super::spare;
 use crate::pipeline::definitions::{GrayF32, RidgePolarity};
 
 /// Parameters of [`frangi`], named as in Frangi et al. and in Kroon's `FrangiFilter2D`.
@@ -105,10 +106,13 @@ fn frangi_impl(image: &GrayF32, options: &FrangiOptions, execution: Execution, c
             (Cow::Borrowed(image.as_raw()), options.sigmas.iter().map(|&s| ScaleKernels::kroon(s)).collect())
         }
         KernelStyle::ZeroSum => {
-            let (lo, hi) =
-                image.as_raw().iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+            let (lo, hi) = min_max(image.as_raw());
             let mid = if lo.is_finite() && hi.is_finite() { 0.5 * lo + 0.5 * hi } else { 0.0 };
-            let centred = image.as_raw().iter().map(|&v| v - mid).collect();
+            let mut centred = Vec::with_capacity(width * height);
+            dispatch(
+                #[inline(always)]
+                || centred.extend(image.as_raw().iter().map(|&v| v - mid)),
+            );
             (Cow::Owned(centred), options.sigmas.iter().map(|&s| ScaleKernels::zero_sum(s)).collect())
         }
     };
@@ -130,31 +134,50 @@ fn frangi_impl(image: &GrayF32, options: &FrangiOptions, execution: Execution, c
             let mut factors: Vec<(Vec<f32>, Vec<f32>)> = Vec::with_capacity(kernels.len());
             for k in &kernels {
                 engine.prepare(&input, k, execution);
-                let (mut blob, mut s2) = (vec![0.0f32; width * height], vec![0.0f32; width * height]);
+                // Written in full by `cache_scale` before anything reads them.
+                let (mut blob, mut s2) = (spare::take(width * height), spare::take(width * height));
                 cache_scale(&engine, k, execution, width, blobness, &mut out, &mut blob, &mut s2);
                 factors.push((blob, s2));
             }
-            let Some(c) = auto_structure_constant(&mut out) else {
-                return to_image(w, h, out);
+            let c = auto_structure_constant(&out);
+            let result = match c {
+                None => {
+                    out.fill(0.0);
+                    to_image(w, h, out)
+                }
+                Some(c) => {
+                    let measure = measure(c);
+                    let chunk = ROWS_PER_TASK * width;
+                    let job = |(i, out): (usize, &mut [f32])| {
+                        let range = i * chunk..i * chunk + out.len();
+                        dispatch(
+                            #[inline(always)]
+                            || {
+                                // The first scale overwrites the norms `out` held (max with 0, the
+                                // value the cleared buffer gave); the others take the maximum.
+                                for (scale, (blob, s2)) in factors.iter().enumerate() {
+                                    let (blob, s2) = (&blob[range.clone()], &s2[range.clone()]);
+                                    if scale == 0 {
+                                        measure.assign(blob, s2, out);
+                                    } else {
+                                        measure.accumulate(blob, s2, out);
+                                    }
+                                }
+                            },
+                        )
+                    };
+                    match execution {
+                        Execution::Serial => out.chunks_mut(chunk).enumerate().for_each(job),
+                        Execution::Parallel => out.par_chunks_mut(chunk).enumerate().for_each(job),
+                    }
+                    to_image(w, h, out)
+                }
             };
-            let measure = measure(c);
-            let chunk = ROWS_PER_TASK * width;
-            let job = |(i, out): (usize, &mut [f32])| {
-                let range = i * chunk..i * chunk + out.len();
-                dispatch(
-                    #[inline(always)]
-                    || {
-                        for (blob, s2) in &factors {
-                            measure.accumulate(&blob[range.clone()], &s2[range.clone()], out);
-                        }
-                    },
-                )
-            };
-            match execution {
-                Execution::Serial => out.chunks_mut(chunk).enumerate().for_each(job),
-                Execution::Parallel => out.par_chunks_mut(chunk).enumerate().for_each(job),
+            for (blob, s2) in factors {
+                spare::give_back(blob);
+                spare::give_back(s2);
             }
-            return to_image(w, h, out);
+            return result;
         }
         StructureConstant::Auto => {
             // Large images: two passes of convolutions instead of caching every scale.
@@ -175,7 +198,9 @@ fn frangi_impl(image: &GrayF32, options: &FrangiOptions, execution: Execution, c
                     },
                 );
             }
-            let Some(c) = auto_structure_constant(&mut out) else {
+            let c = auto_structure_constant(&out);
+            out.fill(0.0);
+            let Some(c) = c else {
                 return to_image(w, h, out);
             };
             c
@@ -196,6 +221,30 @@ fn frangi_impl(image: &GrayF32, options: &FrangiOptions, execution: Execution, c
         );
     }
     to_image(w, h, out)
+}
+
+/// The smallest and largest of `values`, NaN ignored (`(∞, −∞)` when none is left), as a fold
+/// with `f32::min` / `f32::max`; eight running extremes per direction, so that it vectorises.
+fn min_max(values: &[f32]) -> (f32, f32) {
+    const LANES: usize = 8;
+    dispatch(
+        #[inline(always)]
+        || {
+            let (mut lo, mut hi) = ([f32::INFINITY; LANES], [f32::NEG_INFINITY; LANES]);
+            let chunks = values.chunks_exact(LANES);
+            let tail = chunks.remainder();
+            for chunk in chunks {
+                for ((lo, hi), &v) in lo.iter_mut().zip(hi.iter_mut()).zip(chunk) {
+                    // A comparison with NaN is false: NaN never replaces an extreme.
+                    *lo = if v < *lo { v } else { *lo };
+                    *hi = if v > *hi { v } else { *hi };
+                }
+            }
+            let fold = |(lo, hi): (f32, f32), (&l, &h): (&f32, &f32)| (lo.min(l), hi.max(h));
+            let lanes = lo.iter().zip(&hi).fold((f32::INFINITY, f32::NEG_INFINITY), fold);
+            tail.iter().zip(tail).fold(lanes, fold)
+        },
+    )
 }
 
 /// The c-independent half of the vesselness measure.
@@ -236,6 +285,15 @@ impl Measure {
         }
     }
 
+    /// `out[i] = max(0, V(blob[i], s2[i]))` from cached [`Blobness::factors`]: what
+    /// [`Self::accumulate`] gives on a cleared `out`.
+    #[inline(always)]
+    fn assign(&self, blob: &[f32], s2: &[f32], out: &mut [f32]) {
+        for (o, (&blob, &s2)) in out.iter_mut().zip(blob.iter().zip(s2)) {
+            *o = 0.0f32.max(self.value(blob, s2));
+        }
+    }
+
     /// `out[i] = max(out[i], V(blob[i], s2[i]))` from cached [`Blobness::factors`].
     #[inline(always)]
     fn accumulate(&self, blob: &[f32], s2: &[f32], out: &mut [f32]) {
@@ -264,11 +322,9 @@ fn frobenius_sq(xx: f32, xy: f32, yy: f32) -> f32 {
 }
 
 /// `c = ½ · max ‖H‖_F` from `max_norm_sq`, the per-pixel largest squared Frobenius norm over all
-/// scales, which is then zeroed for reuse as the output; `None` when the image is flat (no finite
-/// positive `c`), whose vesselness is all zeros.
-fn auto_structure_constant(max_norm_sq: &mut [f32]) -> Option<f32> {
+/// scales; `None` when the image is flat (no finite positive `c`), whose vesselness is all zeros.
+fn auto_structure_constant(max_norm_sq: &[f32]) -> Option<f32> {
     let c = 0.5 * max_norm_sq.iter().fold(0.0f32, |m, &v| m.max(v)).sqrt();
-    max_norm_sq.fill(0.0);
     (c > 0.0 && c.is_finite()).then_some(c)
 }
 
@@ -393,6 +449,18 @@ mod tests {
         assert_eq!(exp_nonpositive(0.0), 1.0);
         assert!(exp_nonpositive(-1e30) < 2e-38);
         assert!(exp_nonpositive(f32::NAN).is_finite());
+    }
+
+    #[test]
+    fn min_max_is_the_nan_ignoring_fold() {
+        let fold = |v: &[f32]| v.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &x| (lo.min(x), hi.max(x)));
+        let ramp: Vec<f32> = (0..203).map(|i| ((i * 37) % 101) as f32 - 50.5).collect();
+        let mut with_nan = ramp.clone();
+        with_nan[3] = f32::NAN;
+        with_nan[170] = f32::NAN;
+        for v in [&ramp[..], &ramp[..5], &ramp[..16], &with_nan[..], &[f32::NAN; 9][..], &[][..]] {
+            assert_eq!(min_max(v), fold(v), "{v:?}");
+        }
     }
 
     #[test]

@@ -21,6 +21,7 @@ use rayon::prelude::*;
 
 use super::kernels::{Border, ScaleKernels, full_kernel};
 use super::simd::dispatch;
+use super::spare;
 use crate::pipeline::definitions::GrayF32;
 
 /// Images with at least this many pixels (256 × 256) use rayon in [`Execution::for_size`] (when
@@ -181,6 +182,14 @@ pub struct SeparableHessian {
     second: Vec<f32>,
 }
 
+impl Drop for SeparableHessian {
+    fn drop(&mut self) {
+        for plane in [&mut self.smooth, &mut self.first, &mut self.second] {
+            spare::give_back(std::mem::take(plane));
+        }
+    }
+}
+
 /// Per-task scratch rows for the vertical pass.
 #[derive(Debug, Clone)]
 pub struct RowScratch {
@@ -199,11 +208,18 @@ impl RowScratch {
 }
 
 impl SeparableHessian {
-    /// Buffers for a `width × height` image (both non-zero).
+    /// Buffers for a `width × height` image (both non-zero). They come from this thread's spares
+    /// when it has some (`prepare` overwrites every row but the zero one, which is cleared here)
+    /// and go back to them when dropped.
     pub fn new(width: usize, height: usize) -> Self {
         debug_assert!(width > 0 && height > 0);
         let n = width * (height + 1);
-        SeparableHessian { width, height, smooth: vec![0.0; n], first: vec![0.0; n], second: vec![0.0; n] }
+        let plane = || {
+            let mut plane = spare::take(n);
+            plane[n - width..].fill(0.0);
+            plane
+        };
+        SeparableHessian { width, height, smooth: plane(), first: plane(), second: plane() }
     }
 
     /// Runs the horizontal pass of `kernels` over `image` (row-major, `width × height`).

@@ -14,5 +14,6 @@ pub mod frangi;
 pub mod hessian;
 pub mod kernels;
 pub mod simd;
+mod spare;
 
 pub use frangi::{FrangiOptions, KernelStyle, StructureConstant, frangi};
