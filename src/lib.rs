@@ -17,6 +17,13 @@
 //! - [`startup`]: `Application::build` → `port` → `run_until_stopped`; graceful shutdown.
 //! - [`telemetry`]: request logs (`tracing`, text or JSON) and Prometheus metrics.
 
+/// The allocator of every binary built with this crate (service, CLI, examples, tests, benches):
+/// mimalloc reuses freed pages, where glibc's malloc returned the request-sized buffers (the
+/// decoded photo, grey and vesselness planes, accumulator, overlay, PNG: ≥ 128 KiB each) to the
+/// kernel and faulted them in again on the next request — 800 page faults per 384×512 request.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 pub mod cli;
 pub mod config;
 pub mod eval;

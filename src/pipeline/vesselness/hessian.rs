@@ -9,18 +9,20 @@
 //! # Layout of the fast path
 //! Two passes per scale. The horizontal pass filters each row with the three 1-D kernels at once
 //! (smooth, first, second) into three full-size buffers; the vertical pass combines, for one output
-//! row, the buffered rows `y ± j` into `xx`, `xy`, `yy`. Both loops go tap by tap, each tap a loop
-//! over `x` on whole contiguous rows (even/odd kernel symmetry halves the multiplies), so LLVM
-//! vectorises them without index checks, 8 lanes wide under [`super::simd::dispatch`]. With
+//! row, the buffered rows `y ± j` into `xx`, `xy`, `yy`. Both go block by block along the row —
+//! two vectors of columns, each block's three sums held in registers over all taps (even/odd
+//! kernel symmetry halves the multiplies) and stored once — in `pulp`'s explicit vectors, 8 lanes
+//! wide under [`super::simd::dispatch_simd`]. With
 //! [`Execution::Parallel`] rayon splits the rows into tasks of at least [`ROWS_PER_TASK`] rows; each
 //! task owns its scratch row buffers, and every row is computed by the same code in both modes, so
 //! the parallel output is bit-identical to the serial one.
 
 use image::ImageBuffer;
+use pulp::Simd;
 use rayon::prelude::*;
 
 use super::kernels::{Border, ScaleKernels, full_kernel};
-use super::simd::dispatch;
+use super::simd::{dispatch, dispatch_simd};
 use super::spare;
 use crate::pipeline::definitions::GrayF32;
 
@@ -228,10 +230,7 @@ impl SeparableHessian {
         assert_eq!(image.len(), w * self.height, "image and buffers disagree in size");
         let padded_len = w + 2 * kernels.radius;
         let row_job = |padded: &mut Vec<f32>, (((s, f), d), row): (MutRows3<'_>, &[f32])| {
-            dispatch(
-                #[inline(always)]
-                || filter_row(row, kernels, padded, s, f, d),
-            )
+            filter_row(row, kernels, padded, s, f, d)
         };
         match execution {
             Execution::Serial => {
@@ -254,10 +253,9 @@ impl SeparableHessian {
         }
     }
 
-    /// The vertical pass for output row `y`, after [`Self::prepare`] with the same `kernels`.
-    /// Inlined so that a caller inside [`super::simd::dispatch`] gets the wide version.
+    /// The vertical pass for output row `y`, after [`Self::prepare`] with the same `kernels`
+    /// (in the widest vectors the CPU has, see [`VerticalRow`]).
     #[inline(always)]
-    #[allow(clippy::needless_range_loop)] // one index over equal-length slices: checks hoisted, vectorised
     pub fn row<'s>(&self, kernels: &ScaleKernels, y: usize, scratch: &'s mut RowScratch) -> HessianRow<'s> {
         let (w, h) = (self.width, self.height);
         let RowScratch { xx, xy, yy, rows } = scratch;
@@ -265,36 +263,14 @@ impl SeparableHessian {
         let start = |offset: isize| source_index(y as isize + offset, h, kernels.border).unwrap_or(h) * w;
         rows.clear();
         rows.extend((0..=kernels.radius as isize).map(|j| (start(j), start(-j))));
-        // Tap by tap over whole rows: every inner loop runs over contiguous slices with no index
-        // checks, so it vectorises at any width; the three output rows stay in L1.
-        let centre = rows[0].0;
-        let (ks0, kd0) = (kernels.smooth[0], kernels.second[0]);
-        let (s0, d0) = (&self.smooth[centre..centre + w], &self.second[centre..centre + w]);
-        for (((xx, yy), &s), &d) in xx.iter_mut().zip(yy.iter_mut()).zip(s0).zip(d0) {
-            *xx = ks0 * d;
-            *yy = kd0 * s;
-        }
-        xy.fill(0.0);
-        for (j, &(dn, up)) in rows.iter().enumerate().skip(1) {
-            let (ks, kf, kd) = (kernels.smooth[j], kernels.first[j], kernels.second[j]);
-            let (s_dn, s_up) = (&self.smooth[dn..dn + w], &self.smooth[up..up + w]);
-            let (f_dn, f_up) = (&self.first[dn..dn + w], &self.first[up..up + w]);
-            let (d_dn, d_up) = (&self.second[dn..dn + w], &self.second[up..up + w]);
-            for x in 0..w {
-                xx[x] += ks * (d_dn[x] + d_up[x]);
-                xy[x] += kf * (f_dn[x] - f_up[x]);
-                yy[x] += kd * (s_dn[x] + s_up[x]);
-            }
-        }
+        let planes = [&self.smooth[..], &self.first[..], &self.second[..]];
+        dispatch_simd(VerticalRow { planes, kernels, rows, out: [&mut xx[..], &mut xy[..], &mut yy[..]] });
         HessianRow { xx, xy, yy }
     }
 }
 
-/// Filters one row with the three kernels of `kernels` at once (the horizontal pass), tap by tap
-/// over the whole row (contiguous slices, no index checks in the inner loops) with the even/odd
-/// symmetry of the kernels: `Σ k(j)·(in(x + j) ± in(x − j))`.
-#[inline(always)]
-#[allow(clippy::needless_range_loop)] // one index over equal-length slices: checks hoisted, vectorised
+/// Filters one row with the three kernels of `kernels` at once (the horizontal pass): pads it by
+/// the border rule into `padded`, then runs [`HorizontalRow`].
 fn filter_row(
     row: &[f32],
     kernels: &ScaleKernels,
@@ -311,22 +287,164 @@ fn filter_row(
             None => 0.0,
         };
     }
-    let (smooth, first, second) = (&mut smooth[..w], &mut first[..w], &mut second[..w]);
-    let (ks0, kd0) = (kernels.smooth[0], kernels.second[0]);
-    for ((s, d), &c) in smooth.iter_mut().zip(second.iter_mut()).zip(&padded[r..r + w]) {
-        *s = ks0 * c;
-        *d = kd0 * c;
-    }
-    first.fill(0.0);
-    for j in 1..=r {
-        let (ks, kf, kd) = (kernels.smooth[j], kernels.first[j], kernels.second[j]);
-        let (plus, minus) = (&padded[r + j..r + j + w], &padded[r - j..r - j + w]);
-        for x in 0..w {
-            let (sum, diff) = (plus[x] + minus[x], plus[x] - minus[x]);
-            smooth[x] += ks * sum;
-            first[x] += kf * diff;
-            second[x] += kd * sum;
+    dispatch_simd(HorizontalRow { padded, kernels, out: [&mut smooth[..w], &mut first[..w], &mut second[..w]] });
+}
+
+/// `S::F32_LANES` values of `slice` from `at` as one vector (any alignment).
+#[inline(always)]
+fn load<S: Simd>(slice: &[f32], at: usize) -> S::f32s {
+    S::as_simd_f32s(&slice[at..at + S::F32_LANES]).0[0]
+}
+
+/// Writes one vector into `slice` from `at`.
+#[inline(always)]
+fn store<S: Simd>(slice: &mut [f32], at: usize, value: S::f32s) {
+    S::as_mut_simd_f32s(&mut slice[at..at + S::F32_LANES]).0[0] = value;
+}
+
+/// Runs `block(simd, x)` over a row of `width` columns: `N = 2` vectors of columns at a time while
+/// they last, then one vector, then single columns. A block's sums stay in registers over all taps
+/// and are stored once. (The tap-by-tap loops over whole rows this replaced re-read and re-wrote
+/// the three output rows at every tap and were load/store-bound; blocked code left to the
+/// auto-vectoriser compiled well in one binary and badly in another, hence `pulp`'s explicit
+/// vectors.) Every column gets the same operations in the same order whatever its block, and
+/// lane-wise IEEE arithmetic does not depend on the width, so the blocking does not change a bit.
+macro_rules! by_blocks {
+    ($simd:ident, $width:expr, $block:ident($($arg:expr),*)) => {{
+        let (width, lanes) = ($width, S::F32_LANES);
+        let mut x = 0;
+        while x + 2 * lanes <= width {
+            $block::<S, 2>($simd, x, $($arg),*);
+            x += 2 * lanes;
         }
+        while x + lanes <= width {
+            $block::<S, 1>($simd, x, $($arg),*);
+            x += lanes;
+        }
+        let scalar = pulp::Scalar::new();
+        while x < width {
+            $block::<pulp::Scalar, 1>(scalar, x, $($arg),*);
+            x += 1;
+        }
+    }};
+}
+
+/// The horizontal pass of one row (see [`filter_row`]) as a `pulp` operation.
+struct HorizontalRow<'a> {
+    padded: &'a [f32],
+    kernels: &'a ScaleKernels,
+    /// The smooth, first- and second-derivative outputs.
+    out: [&'a mut [f32]; 3],
+}
+
+impl pulp::WithSimd for HorizontalRow<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, simd: S) {
+        let HorizontalRow { padded, kernels, mut out } = self;
+        by_blocks!(simd, out[0].len(), horizontal_block(padded, kernels, &mut out));
+    }
+}
+
+/// Columns `x ..` of `N` vectors of the horizontal pass: `Σ k(j)·(in(x + j) ± in(x − j))` for
+/// j = 0, 1, …, radius, `padded` the row with `radius` border values on each side.
+#[inline(always)]
+fn horizontal_block<S: Simd, const N: usize>(
+    simd: S,
+    x: usize,
+    padded: &[f32],
+    kernels: &ScaleKernels,
+    out: &mut [&mut [f32]; 3],
+) {
+    let (r, lanes) = (kernels.radius, S::F32_LANES);
+    let at = |offset: usize, n: usize| load::<S>(padded, offset + x + n * lanes);
+    let zero = simd.splat_f32s(0.0);
+    let (mut smooth, mut first, mut second) = ([zero; N], [zero; N], [zero; N]);
+    let (ks0, kd0) = (simd.splat_f32s(kernels.smooth[0]), simd.splat_f32s(kernels.second[0]));
+    for n in 0..N {
+        let centre = at(r, n);
+        smooth[n] = simd.mul_f32s(ks0, centre);
+        second[n] = simd.mul_f32s(kd0, centre);
+    }
+    for j in 1..=r {
+        let (ks, kf, kd) =
+            (simd.splat_f32s(kernels.smooth[j]), simd.splat_f32s(kernels.first[j]), simd.splat_f32s(kernels.second[j]));
+        for n in 0..N {
+            let (plus, minus) = (at(r + j, n), at(r - j, n));
+            let (sum, diff) = (simd.add_f32s(plus, minus), simd.sub_f32s(plus, minus));
+            smooth[n] = simd.add_f32s(smooth[n], simd.mul_f32s(ks, sum));
+            first[n] = simd.add_f32s(first[n], simd.mul_f32s(kf, diff));
+            second[n] = simd.add_f32s(second[n], simd.mul_f32s(kd, sum));
+        }
+    }
+    let [s, f, d] = out;
+    for n in 0..N {
+        store::<S>(s, x + n * lanes, smooth[n]);
+        store::<S>(f, x + n * lanes, first[n]);
+        store::<S>(d, x + n * lanes, second[n]);
+    }
+}
+
+/// The vertical pass of one output row (see [`SeparableHessian::row`]) as a `pulp` operation.
+struct VerticalRow<'a> {
+    /// The horizontal-pass buffers: smooth, first, second.
+    planes: [&'a [f32]; 3],
+    kernels: &'a ScaleKernels,
+    /// For each tap j, the buffer offsets of the source rows y + j and y − j.
+    rows: &'a [(usize, usize)],
+    /// The xx, xy and yy outputs.
+    out: [&'a mut [f32]; 3],
+}
+
+impl pulp::WithSimd for VerticalRow<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, simd: S) {
+        let VerticalRow { planes, kernels, rows, mut out } = self;
+        by_blocks!(simd, out[0].len(), vertical_block(planes, kernels, rows, &mut out));
+    }
+}
+
+/// Columns `x ..` of `N` vectors of the vertical pass: xx, xy, yy from the buffered rows y ± j.
+#[inline(always)]
+fn vertical_block<S: Simd, const N: usize>(
+    simd: S,
+    x: usize,
+    planes: [&[f32]; 3],
+    kernels: &ScaleKernels,
+    rows: &[(usize, usize)],
+    out: &mut [&mut [f32]; 3],
+) {
+    let [smooth, first, second] = planes;
+    let lanes = S::F32_LANES;
+    let at = |plane: &[f32], offset: usize, n: usize| load::<S>(plane, offset + x + n * lanes);
+    let zero = simd.splat_f32s(0.0);
+    let (mut xx, mut xy, mut yy) = ([zero; N], [zero; N], [zero; N]);
+    let (ks0, kd0) = (simd.splat_f32s(kernels.smooth[0]), simd.splat_f32s(kernels.second[0]));
+    let centre = rows[0].0;
+    for n in 0..N {
+        xx[n] = simd.mul_f32s(ks0, at(second, centre, n));
+        yy[n] = simd.mul_f32s(kd0, at(smooth, centre, n));
+    }
+    for (j, &(dn, up)) in rows.iter().enumerate().skip(1) {
+        let (ks, kf, kd) =
+            (simd.splat_f32s(kernels.smooth[j]), simd.splat_f32s(kernels.first[j]), simd.splat_f32s(kernels.second[j]));
+        for n in 0..N {
+            let d = simd.add_f32s(at(second, dn, n), at(second, up, n));
+            let f = simd.sub_f32s(at(first, dn, n), at(first, up, n));
+            let s = simd.add_f32s(at(smooth, dn, n), at(smooth, up, n));
+            xx[n] = simd.add_f32s(xx[n], simd.mul_f32s(ks, d));
+            xy[n] = simd.add_f32s(xy[n], simd.mul_f32s(kf, f));
+            yy[n] = simd.add_f32s(yy[n], simd.mul_f32s(kd, s));
+        }
+    }
+    let [oxx, oxy, oyy] = out;
+    for n in 0..N {
+        store::<S>(oxx, x + n * lanes, xx[n]);
+        store::<S>(oxy, x + n * lanes, xy[n]);
+        store::<S>(oyy, x + n * lanes, yy[n]);
     }
 }
 

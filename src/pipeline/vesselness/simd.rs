@@ -21,7 +21,14 @@ pub fn dispatch<R>(f: impl FnOnce() -> R) -> R {
     if PORTABLE_ONLY.with(Cell::get) { pulp::Arch::Scalar.dispatch(Op(f)) } else { pulp::Arch::new().dispatch(Op(f)) }
 }
 
-/// Runs `f` with every [`dispatch`] on this thread using the baseline build: the reference the
+/// Runs `op` with the best instruction set's vector type (see the module doc): for loops written
+/// with `pulp`'s explicit vectors, where the auto-vectoriser's choices proved fragile.
+#[inline(always)]
+pub fn dispatch_simd<Op: pulp::WithSimd>(op: Op) -> Op::Output {
+    if PORTABLE_ONLY.with(Cell::get) { pulp::Arch::Scalar.dispatch(op) } else { pulp::Arch::new().dispatch(op) }
+}
+
+/// Runs `f` with every [`dispatch`] and [`dispatch_simd`] on this thread using the baseline build: the reference the
 /// wide version is tested against.
 pub fn with_portable_code<R>(f: impl FnOnce() -> R) -> R {
     let previous = PORTABLE_ONLY.with(|p| p.replace(true));
