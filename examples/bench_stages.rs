@@ -36,7 +36,10 @@ use plantbranch::params;
 use plantbranch::pipeline::decode::{DecodeLimits, decode_image, decode_image_scaled, required_long_side_px};
 use plantbranch::pipeline::resize;
 use plantbranch::pipeline::vesselness::simd;
-use plantbranch::pipeline::{Options, analyze, branches, components, gray, hough, overlay, threshold, vesselness};
+use plantbranch::pipeline::{
+    Control, Options, StageCapture, analyze, analyze_decoded, branches, components, gray, hough, overlay, threshold,
+    vesselness,
+};
 use plantbranch::report::{build_report, encode_png};
 use serde_json::json;
 
@@ -123,13 +126,14 @@ fn stages(path: &Path, runs: usize, mask_dir: Option<&Path>) {
 }
 
 /// [`whole_request`] with decode-time downscaling: the JPEG decoded at the smallest DCT scale that
-/// still covers the analysis and overlay sizes. The coordinates stay in the decoded frame here
-/// (mapping them to the upload's is `pipeline::analyze`'s job); sizes and work are the service's.
+/// still covers the analysis and overlay sizes, then analysed in the upload's frame
+/// (`analyze_decoded`), exactly as `POST /v1/analyze` does.
 fn whole_request_scaled(bytes: &[u8], options: &Options) -> Vec<u8> {
     let started = Instant::now();
     let decoded = decode_image_scaled(bytes, &LIMITS, required_long_side_px(options)).unwrap();
     let decode = started.elapsed();
-    let analysis = analyze(&decoded.rgb, options).unwrap();
+    let control = Control { cancel: None, capture: StageCapture::Discard };
+    let analysis = analyze_decoded(&decoded, options, &control).unwrap();
     let png = analysis.overlay.as_ref().map(encode_png);
     let report = build_report(&analysis, options, decode, decoded.orientation, png.as_deref(), started.elapsed());
     serde_json::to_vec(&report).unwrap()
@@ -157,7 +161,7 @@ fn digest_f32(values: &[f32]) -> u64 {
 
 /// One line per preset and analysis size: digests of every stage, the branches and the overlay.
 fn digest(path: &Path) {
-    use plantbranch::pipeline::{Control, StageCapture, analyze_with};
+    use plantbranch::pipeline::analyze_with;
     let bytes = std::fs::read(path).expect("readable image");
     let rgb = decode_image(&bytes, &LIMITS).expect("decodable image").rgb;
     let name = format!("{}x{}", rgb.width(), rgb.height());

@@ -11,7 +11,7 @@ use crate::npy::write_npy;
 use crate::params::{self, RawValue};
 use crate::pipeline::decode::{DecodeLimits, decode_image_scaled, required_long_side_px};
 use crate::pipeline::overlay::draw_segments;
-use crate::pipeline::{Control, OverlayMode, StageCapture, Stages, analyze_in_frame};
+use crate::pipeline::{Control, OverlayMode, StageCapture, Stages, analyze_decoded};
 use crate::report::{build_report, encode_png};
 
 /// Arguments of `plantbranch analyze`.
@@ -61,8 +61,7 @@ pub fn run_analyze(args: &AnalyzeArgs) -> Result<(), String> {
             .map_err(|e| format!("{}: {e}", args.image.display()))?;
     let decode_time = t.elapsed();
     let capture = if args.dump.is_some() { StageCapture::Keep } else { StageCapture::Discard };
-    let frame = (decoded.width, decoded.height);
-    let analysis = analyze_in_frame(&decoded.rgb, frame, &options, &Control { cancel: None, capture })
+    let analysis = analyze_decoded(&decoded, &options, &Control { cancel: None, capture })
         .map_err(|e| format!("{}: {e}", args.image.display()))?;
     let overlay_png = analysis.overlay.as_ref().filter(|_| wants_overlay).map(encode_png);
     if let (Some(path), Some(png)) = (&args.overlay, &overlay_png) {

@@ -7,6 +7,7 @@ use base64::Engine;
 use image::RgbImage;
 use image::codecs::png::{CompressionType, FilterType, PngEncoder};
 use serde::Serialize;
+use serde_json::value::RawValue;
 use serde_json::{Map, Value};
 use utoipa::ToSchema;
 
@@ -39,7 +40,8 @@ pub struct AnalysisReport {
     pub timings_ms: TimingsReport,
     /// The overlay PNG, base64, unless `overlay=none` (never printed by the CLI).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub overlay_png: Option<String>,
+    #[schema(value_type = Option<String>)]
+    pub overlay_png: Option<Box<RawValue>>,
 }
 
 /// One branch. Coordinates are pixels of the uploaded image after EXIF orientation, origin at the
@@ -166,6 +168,66 @@ pub fn build_report(
             overlay: ms(t.overlay),
             total: ms(total),
         },
-        overlay_png: overlay_png.map(|png| base64::engine::general_purpose::STANDARD.encode(png)),
+        overlay_png: overlay_png.map(base64_json_string),
+    }
+}
+
+/// `png` in base64 as a JSON string, quotes included. Base64 has nothing to escape, and
+/// serde_json would check every byte of a `String` for escapes as it writes it (≈ 1.3 M
+/// instructions of a 384×512 request); a `RawValue` is written as it is, after a check here
+/// that reads 8 bytes at a time.
+fn base64_json_string(png: &[u8]) -> Box<RawValue> {
+    let mut json = String::with_capacity(png.len().div_ceil(3) * 4 + 2);
+    json.push('"');
+    base64::engine::general_purpose::STANDARD.encode_string(png, &mut json);
+    json.push('"');
+    RawValue::from_string(json).expect("base64 in quotes is a JSON string")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pipeline::StageTimings;
+
+    fn report_with_overlay(png: Option<&[u8]>) -> AnalysisReport {
+        let analysis = Analysis {
+            branches: Vec::new(),
+            width: 40,
+            height: 30,
+            analysed_width: 40,
+            analysed_height: 30,
+            timings: StageTimings::default(),
+            overlay: None,
+            stages: None,
+        };
+        let options = Options::default_preset();
+        build_report(&analysis, &options, Duration::from_micros(1500), 1, png, Duration::from_millis(7))
+    }
+
+    #[test]
+    fn overlay_json_is_what_serde_json_writes_for_the_base64_string() {
+        // A PNG signature then every byte value, at three lengths: base64's `+` and `/`, and 0, 1
+        // and 2 padding characters.
+        let mut bytes = b"\x89PNG\r\n\x1a\n".to_vec();
+        bytes.extend(0..=255u8);
+        for len in [bytes.len(), bytes.len() - 1, bytes.len() - 2] {
+            let png = &bytes[..len];
+            let base64 = base64::engine::general_purpose::STANDARD.encode(png);
+            let json = serde_json::to_string(&report_with_overlay(Some(png))).unwrap();
+            // The former field, an `Option<String>` written last: the same object, then the string.
+            let mut expected = serde_json::to_value(report_with_overlay(None)).unwrap();
+            expected.as_object_mut().unwrap().insert("overlay_png".into(), Value::String(base64.clone()));
+            assert_eq!(json, serde_json::to_string(&expected).unwrap());
+            assert!(json.ends_with(&format!(",\"overlay_png\":\"{base64}\"}}")), "{json}");
+            let parsed: Value = serde_json::from_str(&json).unwrap();
+            let decoded = base64::engine::general_purpose::STANDARD.decode(parsed["overlay_png"].as_str().unwrap());
+            assert_eq!(decoded.unwrap(), png);
+        }
+    }
+
+    #[test]
+    fn no_overlay_no_field() {
+        let json = serde_json::to_string(&report_with_overlay(None)).unwrap();
+        assert!(!json.contains("overlay_png"), "{json}");
     }
 }

@@ -91,8 +91,13 @@ impl Metrics {
                 "Pipeline stage durations, by stage"
             );
             describe_gauge!("plantbranch_queue_depth", "Analyses admitted and waiting for a CPU worker");
+            describe_gauge!(
+                "plantbranch_admission_waiting",
+                "Requests waiting for an analysis slot (up to the admission wait)"
+            );
             describe_counter!("plantbranch_rejected_total", "Requests refused, by reason");
             gauge!("plantbranch_queue_depth").set(0.0);
+            gauge!("plantbranch_admission_waiting").set(0.0);
             // Every reason from the start, so rates work before the first refusal.
             for reason in [Rejection::Overloaded, Rejection::Timeout, Rejection::BodyTooLarge, Rejection::BodyTimeout] {
                 counter!("plantbranch_rejected_total", "reason" => reason.as_str()).increment(0);
@@ -139,6 +144,16 @@ impl Metrics {
     /// One analysis stopped waiting: a worker took it.
     pub fn queue_left(&self) {
         metrics::with_local_recorder(&self.recorder, || gauge!("plantbranch_queue_depth").decrement(1.0));
+    }
+
+    /// One more request waits for an admission slot.
+    pub fn admission_wait_started(&self) {
+        metrics::with_local_recorder(&self.recorder, || gauge!("plantbranch_admission_waiting").increment(1.0));
+    }
+
+    /// One request stopped waiting for a slot: it got one, its wait ran out, or its client left.
+    pub fn admission_wait_ended(&self) {
+        metrics::with_local_recorder(&self.recorder, || gauge!("plantbranch_admission_waiting").decrement(1.0));
     }
 
     /// Counts one refused request.

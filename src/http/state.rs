@@ -43,7 +43,8 @@ impl AppState {
             .build()
             .map_err(std::io::Error::other)?;
         let metrics = Arc::new(Metrics::new());
-        let admission = Admission::new(workers + config.pool.queue, workers, config.pool.admission_wait);
+        let admission =
+            Admission::new(workers + config.pool.queue, workers, config.pool.admission_wait, metrics.clone());
         Ok(AppState { inner: Arc::new(Inner { config, admission, pool, metrics, draining: AtomicBool::new(false) }) })
     }
 
@@ -161,6 +162,7 @@ pub struct Admission {
     wait: Duration,
     queued: Arc<AtomicUsize>,
     waiting: AtomicUsize,
+    metrics: Arc<Metrics>,
 }
 
 /// The right to run one analysis; released when dropped.
@@ -170,7 +172,7 @@ pub struct Permit {
 }
 
 impl Admission {
-    fn new(capacity: usize, workers: usize, wait: Duration) -> Admission {
+    fn new(capacity: usize, workers: usize, wait: Duration, metrics: Arc<Metrics>) -> Admission {
         Admission {
             semaphore: Arc::new(Semaphore::new(capacity)),
             capacity,
@@ -178,6 +180,7 @@ impl Admission {
             wait,
             queued: Arc::new(AtomicUsize::new(0)),
             waiting: AtomicUsize::new(0),
+            metrics,
         }
     }
 
@@ -197,7 +200,7 @@ impl Admission {
         if wait.is_zero() {
             return None;
         }
-        let _waiting = CountWhileAlive::new(&self.waiting);
+        let _waiting = Waiting::new(self);
         match tokio::time::timeout(wait, self.semaphore.clone().acquire_owned()).await {
             Ok(Ok(permit)) => Some(Permit { _permit: permit }),
             // Timed out, or the semaphore was closed (it never is).
@@ -205,7 +208,7 @@ impl Admission {
         }
     }
 
-    /// Requests waiting for a permit right now.
+    /// Requests waiting for a permit right now (`/metrics`: `plantbranch_admission_waiting`).
     pub fn waiting(&self) -> usize {
         self.waiting.load(Ordering::SeqCst)
     }
@@ -236,18 +239,22 @@ impl Admission {
     }
 }
 
-/// Counts itself in `counter` from creation until dropped.
-struct CountWhileAlive<'a>(&'a AtomicUsize);
+/// One request waiting for a permit, counted in [`Admission::waiting`] and the
+/// `plantbranch_admission_waiting` gauge from creation until dropped, however the wait ends (a
+/// permit, the wait running out, the request's future dropped when its client leaves).
+struct Waiting<'a>(&'a Admission);
 
-impl<'a> CountWhileAlive<'a> {
-    fn new(counter: &'a AtomicUsize) -> CountWhileAlive<'a> {
-        counter.fetch_add(1, Ordering::SeqCst);
-        CountWhileAlive(counter)
+impl<'a> Waiting<'a> {
+    fn new(admission: &'a Admission) -> Waiting<'a> {
+        admission.waiting.fetch_add(1, Ordering::SeqCst);
+        admission.metrics.admission_wait_started();
+        Waiting(admission)
     }
 }
 
-impl Drop for CountWhileAlive<'_> {
+impl Drop for Waiting<'_> {
     fn drop(&mut self) {
-        self.0.fetch_sub(1, Ordering::SeqCst);
+        self.0.waiting.fetch_sub(1, Ordering::SeqCst);
+        self.0.metrics.admission_wait_ended();
     }
 }

@@ -30,6 +30,7 @@ use image::RgbImage;
 use branches::{Branch, BranchOptions};
 use colour::ColourOptions;
 use components::SizeFilterOptions;
+use decode::DecodedImage;
 use definitions::{Connectivity, GrayF32, Mask, Point, RidgePolarity};
 pub use error::PipelineError;
 use hough::{Accumulator, HoughOptions, HoughSegment, PeakOptions, SegmentOptions};
@@ -381,10 +382,24 @@ pub fn analyze_with(photo: &RgbImage, options: &Options, control: &Control) -> R
     analyze_in_frame(photo, photo.dimensions(), options, control)
 }
 
+/// Runs the whole pipeline on a decoded upload ([`decode::decode_image_scaled`] with
+/// [`decode::required_long_side_px`] of the same `options`, or [`decode::decode_image`]): whatever
+/// the scale `decoded.rgb` was decoded at, every coordinate and the overlay are in the upload's
+/// frame (`decoded.width × decoded.height` pixels, EXIF orientation applied), and the analysis copy
+/// has the size the full-size decode would give it.
+pub fn analyze_decoded(
+    decoded: &DecodedImage,
+    options: &Options,
+    control: &Control,
+) -> Result<Analysis, PipelineError> {
+    analyze_in_frame(&decoded.rgb, (decoded.width, decoded.height), options, control)
+}
+
 /// [`analyze_with`] for a `photo` that may be a reduced copy of an upload of `frame = (width,
 /// height)` pixels (a DCT-scaled JPEG decode, [`decode::decode_image_scaled`]): the analysis copy
 /// and the overlay have the sizes the full upload would give them, and every coordinate is in the
-/// upload's pixels. With `frame` = the photo's size this is [`analyze_with`].
+/// upload's pixels. With `frame` = the photo's size this is [`analyze_with`]; for a
+/// [`DecodedImage`] use [`analyze_decoded`], which pairs the two for you.
 pub fn analyze_in_frame(
     photo: &RgbImage,
     frame: (u32, u32),

@@ -39,6 +39,7 @@ async fn metrics_move_after_requests() {
         "plantbranch_stage_duration_seconds_count{stage=\"vesselness\"} 1",
         "plantbranch_stage_duration_seconds_count{stage=\"decode\"} 1",
         "plantbranch_queue_depth 0",
+        "plantbranch_admission_waiting 0",
         "# TYPE plantbranch_rejected_total counter",
     ] {
         assert!(text.contains(expected), "missing `{expected}` in\n{text}");

@@ -4,22 +4,28 @@
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use plantbranch::config::Config;
 use tokio::sync::Mutex;
 
 use crate::helpers::*;
+
+/// A service with 1 worker and 2 queued (3 slots), then `adjust`.
+async fn one_worker_app(adjust: impl FnOnce(&mut Config)) -> TestApp {
+    spawn_app_with(|c| {
+        c.pool.workers = 1;
+        c.pool.queue = 2;
+        adjust(c);
+    })
+    .await
+}
 
 #[tokio::test]
 async fn load_far_beyond_capacity_gets_only_200_or_503_and_recovers() {
     const CLIENTS: usize = 64;
     const REQUESTS_PER_CLIENT: usize = 5;
     let timeout = Duration::from_secs(20);
-    // 1 worker and 2 queued: 3 slots for 64 clients.
-    let app = spawn_app_with(|c| {
-        c.pool.workers = 1;
-        c.pool.queue = 2;
-        c.limits.timeout = timeout;
-    })
-    .await;
+    // 3 slots for 64 clients.
+    let app = one_worker_app(|c| c.limits.timeout = timeout).await;
     let jpeg = Arc::new(jpeg_bytes(&synthetic_photo(384, 512), 85));
     let outcomes = Arc::new(Mutex::new(Vec::<(u16, Duration, Option<String>)>::new()));
     let mut clients = Vec::new();
@@ -134,12 +140,7 @@ async fn closed_loop(app: &TestApp, clients: usize, jpeg: Arc<Vec<u8>>, duration
 async fn closed_loop_clients_beyond_capacity_keep_the_worker_serving() {
     const CLIENTS: usize = 32;
     let wait = Duration::from_millis(50);
-    let app = spawn_app_with(|c| {
-        c.pool.workers = 1;
-        c.pool.queue = 2;
-        c.pool.admission_wait = wait;
-    })
-    .await;
+    let app = one_worker_app(|c| c.pool.admission_wait = wait).await;
     let jpeg = Arc::new(jpeg_bytes(&synthetic_photo(384, 512), 85));
     // What the one worker serves to one client alone, then to 32 clients on its 3 slots.
     let duration = Duration::from_secs(3);
@@ -215,4 +216,35 @@ async fn a_request_waiting_for_a_slot_gets_it_when_one_frees() {
     .await;
     let _held = app.state.admission().try_admit().expect("the only permit");
     problem(app.post_raw(&png, "image/png", "?overlay=none").await, 503, "overloaded").await;
+}
+
+#[tokio::test]
+async fn the_admission_waiting_gauge_counts_a_request_while_it_waits() {
+    const GAUGE: &str = "plantbranch_admission_waiting";
+    let app = one_worker_app(|c| c.pool.admission_wait = Duration::from_secs(20)).await;
+    let held: Vec<_> = std::iter::from_fn(|| app.state.admission().try_admit()).collect();
+    assert_eq!(held.len(), app.state.admission().capacity(), "every slot held");
+    assert_eq!(app.metric(GAUGE).await, 0.0);
+    let png = fixture("setaria_small_plant_rgb.png");
+    let request = tokio::spawn({
+        let (client, url, png) = (app.client.clone(), app.url("/v1/analyze?overlay=none"), png.clone());
+        async move { client.post(url).header("content-type", "image/png").body(png).send().await.unwrap().status() }
+    });
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while app.metric(GAUGE).await == 0.0 {
+        assert!(Instant::now() < deadline, "the gauge never showed the waiting request");
+        tokio::time::sleep(Duration::from_millis(5)).await;
+    }
+    assert_eq!(app.metric(GAUGE).await, 1.0);
+    assert_eq!(app.state.admission().waiting(), 1);
+    // A slot freed ends the wait...
+    drop(held);
+    assert_eq!(request.await.unwrap(), 200);
+    assert_eq!(app.metric(GAUGE).await, 0.0);
+
+    // ...and so does the wait running out.
+    let app = one_worker_app(|c| c.pool.admission_wait = Duration::from_millis(100)).await;
+    let _held: Vec<_> = std::iter::from_fn(|| app.state.admission().try_admit()).collect();
+    problem(app.post_raw(&png, "image/png", "?overlay=none").await, 503, "overloaded").await;
+    assert_eq!(app.metric(GAUGE).await, 0.0);
 }

@@ -14,7 +14,7 @@ use crate::http::error::{ApiError, Problem};
 use crate::http::extractors::{read_analyze_body, read_analyze_head};
 use crate::http::state::{AppState, JobError};
 use crate::pipeline::decode::{DecodeLimits, decode_image_scaled, required_long_side_px};
-use crate::pipeline::{Control, OverlayMode, PipelineError, StageCapture, analyze_in_frame};
+use crate::pipeline::{Control, OverlayMode, PipelineError, StageCapture, analyze_decoded};
 use crate::report::{AnalysisReport, build_report, encode_png};
 use crate::telemetry::Rejection;
 
@@ -141,7 +141,7 @@ pub async fn analyze(State(state): State<AppState>, req: Request) -> Result<Resp
         drop(image);
         let decode = t.elapsed();
         let control = Control { cancel: Some(cancel), capture: StageCapture::Discard };
-        let analysis = analyze_in_frame(&decoded.rgb, (decoded.width, decoded.height), &options, &control)?;
+        let analysis = analyze_decoded(&decoded, &options, &control)?;
         let t = Instant::now();
         let png = analysis.overlay.as_ref().map(encode_png);
         let encode = t.elapsed();

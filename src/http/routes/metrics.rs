@@ -9,7 +9,7 @@ use crate::http::state::AppState;
 /// The Prometheus text format's media type.
 pub const PROMETHEUS_TEXT: &str = "text/plain; version=0.0.4; charset=utf-8";
 
-/// Request counts and latencies by route and status, stage durations, queue depth, rejections.
+/// Request counts and latencies by route and status, stage durations, queue depth, requests waiting, rejections.
 #[utoipa::path(get, path = "/metrics", tag = "operations",
     responses((status = 200, description = "Prometheus text exposition format", body = String,
         content_type = "text/plain; version=0.0.4")))]
