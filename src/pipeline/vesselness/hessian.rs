@@ -302,6 +302,22 @@ fn store<S: Simd>(slice: &mut [f32], at: usize, value: S::f32s) {
     S::as_mut_simd_f32s(&mut slice[at..at + S::F32_LANES]).0[0] = value;
 }
 
+/// Tap `j` of the smooth, first- and second-derivative kernels, each in every lane.
+#[inline(always)]
+fn taps<S: Simd>(simd: S, kernels: &ScaleKernels, j: usize) -> [S::f32s; 3] {
+    [kernels.smooth[j], kernels.first[j], kernels.second[j]].map(|k| simd.splat_f32s(k))
+}
+
+/// Writes three blocks of `N` vectors from column `x` into the three `out` rows.
+#[inline(always)]
+fn store_blocks<S: Simd, const N: usize>(out: &mut [&mut [f32]; 3], x: usize, blocks: [[S::f32s; N]; 3]) {
+    for (row, block) in out.iter_mut().zip(blocks) {
+        for (n, vector) in block.into_iter().enumerate() {
+            store::<S>(row, x + n * S::F32_LANES, vector);
+        }
+    }
+}
+
 /// Runs `block(simd, x)` over a row of `width` columns: `N = 2` vectors of columns at a time while
 /// they last, then one vector, then single columns. A block's sums stay in registers over all taps
 /// and are stored once. (The tap-by-tap loops over whole rows this replaced re-read and re-wrote
@@ -368,8 +384,7 @@ fn horizontal_block<S: Simd, const N: usize>(
         second[n] = simd.mul_f32s(kd0, centre);
     }
     for j in 1..=r {
-        let (ks, kf, kd) =
-            (simd.splat_f32s(kernels.smooth[j]), simd.splat_f32s(kernels.first[j]), simd.splat_f32s(kernels.second[j]));
+        let [ks, kf, kd] = taps(simd, kernels, j);
         for n in 0..N {
             let (plus, minus) = (at(r + j, n), at(r - j, n));
             let (sum, diff) = (simd.add_f32s(plus, minus), simd.sub_f32s(plus, minus));
@@ -378,12 +393,7 @@ fn horizontal_block<S: Simd, const N: usize>(
             second[n] = simd.add_f32s(second[n], simd.mul_f32s(kd, sum));
         }
     }
-    let [s, f, d] = out;
-    for n in 0..N {
-        store::<S>(s, x + n * lanes, smooth[n]);
-        store::<S>(f, x + n * lanes, first[n]);
-        store::<S>(d, x + n * lanes, second[n]);
-    }
+    store_blocks::<S, N>(out, x, [smooth, first, second]);
 }
 
 /// The vertical pass of one output row (see [`SeparableHessian::row`]) as a `pulp` operation.
@@ -429,8 +439,7 @@ fn vertical_block<S: Simd, const N: usize>(
         yy[n] = simd.mul_f32s(kd0, at(smooth, centre, n));
     }
     for (j, &(dn, up)) in rows.iter().enumerate().skip(1) {
-        let (ks, kf, kd) =
-            (simd.splat_f32s(kernels.smooth[j]), simd.splat_f32s(kernels.first[j]), simd.splat_f32s(kernels.second[j]));
+        let [ks, kf, kd] = taps(simd, kernels, j);
         for n in 0..N {
             let d = simd.add_f32s(at(second, dn, n), at(second, up, n));
             let f = simd.sub_f32s(at(first, dn, n), at(first, up, n));
@@ -440,12 +449,7 @@ fn vertical_block<S: Simd, const N: usize>(
             yy[n] = simd.add_f32s(yy[n], simd.mul_f32s(kd, s));
         }
     }
-    let [oxx, oxy, oyy] = out;
-    for n in 0..N {
-        store::<S>(oxx, x + n * lanes, xx[n]);
-        store::<S>(oxy, x + n * lanes, xy[n]);
-        store::<S>(oyy, x + n * lanes, yy[n]);
-    }
+    store_blocks::<S, N>(out, x, [xx, xy, yy]);
 }
 
 /// The in-image index read for position `i` of an axis of length `n` (> 0), `None` for a zero.
