@@ -21,6 +21,9 @@
 /// mimalloc reuses freed pages, where glibc's malloc returned the request-sized buffers (the
 /// decoded photo, grey and vesselness planes, accumulator, overlay, PNG: ≥ 128 KiB each) to the
 /// kernel and faulted them in again on the next request — 800 page faults per 384×512 request.
+/// Feature `mimalloc` (default); the fuzz targets build without it, so that AddressSanitizer and
+/// libFuzzer's `-malloc_limit_mb` see every allocation.
+#[cfg(feature = "mimalloc")]
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
