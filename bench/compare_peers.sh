@@ -2,7 +2,11 @@
 # Peer comparison: our stages (examples/bench_stages.rs) against scikit-image and OpenCV
 # (bench/peers.py) on the same images and the same masks, both timed in this one run.
 #
-#   bench/compare_peers.sh [--runs N]      # N: Rust runs per stage (default 51)
+#   bench/compare_peers.sh [--runs N] [--rounds R]
+#
+# N: Rust runs per stage (default 51). R (default 3): the three sides (ours, ours on one thread,
+# the peers) run R times in turn, and each figure is the fastest of its R medians, so that a host
+# whose speed drifts over the minutes (docs/performance.md) slows every side alike.
 #
 # Creates a throw-away venv in target/peers-venv (pip: scikit-image, numpy, opencv-python-headless),
 # builds the example in release mode, writes the images and masks to target/peers/, prints a
@@ -10,7 +14,14 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 RUNS=51
-if [[ "${1:-}" == "--runs" ]]; then RUNS="$2"; fi
+ROUNDS=3
+while [[ $# -gt 0 ]]; do
+  case "$1" in
+    --runs) RUNS="$2"; shift 2 ;;
+    --rounds) ROUNDS="$2"; shift 2 ;;
+    *) echo "unknown argument: $1" >&2; exit 2 ;;
+  esac
+done
 OUT=target/peers
 VENV=target/peers-venv
 mkdir -p "$OUT"
@@ -30,22 +41,27 @@ BIN="${CARGO_TARGET_DIR:-target}/release/examples/bench_stages"
 IMAGES=("$OUT/photo_384x512.jpg" "$OUT/photo_1024x768.jpg")
 
 echo "load before: $(uptime)" >&2
-{
+for _ in $(seq "$ROUNDS"); do
   "$BIN" stages "${IMAGES[@]}" --runs "$RUNS" --mask-dir "$OUT"
   RAYON_NUM_THREADS=1 "$BIN" stages "${IMAGES[@]}" --runs "$RUNS" --mask-dir "$OUT" \
     | sed 's/"side":"rust"/"side":"rust1"/'
   "$VENV/bin/python" bench/peers.py --mask-dir "$OUT" "${IMAGES[@]}"
-} > "$OUT/results.jsonl"
+done > "$OUT/results.jsonl"
 echo "load after:  $(uptime)" >&2
 
-"$VENV/bin/python" - "$OUT/results.jsonl" <<'EOF'
+"$VENV/bin/python" - "$OUT/results.jsonl" "$ROUNDS" <<'EOF'
 import json, sys
 rows = [json.loads(l) for l in open(sys.argv[1]) if l.strip()]
 meta = [r for r in rows if "versions" in r]
-t = {(r["side"], r["image"], r["preset"], r["stage"]): r["ms"] for r in rows if "stage" in r}
+t = {}  # the fastest median of the rounds
+for r in rows:
+    if "stage" in r:
+        key = (r["side"], r["image"], r["preset"], r["stage"])
+        t[key] = min(t.get(key, r["ms"]), r["ms"])
+rounds = sys.argv[2]
 threads = next(r["threads"] for r in rows if r.get("side") == "rust")
 print(f"peers: {meta[0]['versions'] if meta else '?'}; OpenCV threads {meta[0]['cv2_threads'] if meta else '?'}; "
-      f"ours: rayon {threads} threads ('ours 1T': RAYON_NUM_THREADS=1)\n")
+      f"ours: rayon {threads} threads ('ours 1T': RAYON_NUM_THREADS=1); fastest median of {rounds} rounds\n")
 pairs = [  # (label, our stage, peer stage, peer name)
     ("decode (JPEG → RGB)", "decode", "decode", "cv2.imdecode"),
     ("grey", "gray", "gray", "skimage rgb2gray"),
