@@ -35,15 +35,7 @@ async fn load_far_beyond_capacity_gets_only_200_or_503_and_recovers() {
             (reqwest::Client::new(), app.url("/v1/analyze?overlay=none"), jpeg.clone(), outcomes.clone());
         clients.push(tokio::spawn(async move {
             for _ in 0..REQUESTS_PER_CLIENT {
-                let started = Instant::now();
-                let response = client
-                    .post(&url)
-                    .header("content-type", "image/jpeg")
-                    .body(jpeg.to_vec())
-                    .send()
-                    .await
-                    .expect("every request is answered");
-                let latency = started.elapsed();
+                let (response, latency) = post_jpeg(&client, &url, &jpeg).await;
                 let status = response.status().as_u16();
                 let retry_after = response.headers().get("retry-after").map(|v| v.to_str().unwrap().to_string());
                 let content_type = response.headers()["content-type"].to_str().unwrap().to_string();
@@ -98,6 +90,19 @@ async fn load_far_beyond_capacity_gets_only_200_or_503_and_recovers() {
 /// One closed-loop client's answers: status, latency and `Retry-After`.
 type Outcomes = Vec<(u16, Duration, Option<u64>)>;
 
+/// Posts `jpeg` to `url` as `image/jpeg`: the response, and how long until its head arrived.
+async fn post_jpeg(client: &reqwest::Client, url: &str, jpeg: &[u8]) -> (reqwest::Response, Duration) {
+    let started = Instant::now();
+    let response = client
+        .post(url)
+        .header("content-type", "image/jpeg")
+        .body(jpeg.to_vec())
+        .send()
+        .await
+        .expect("every request is answered");
+    (response, started.elapsed())
+}
+
 /// `clients` closed-loop clients, each sending the next request the moment the last is answered
 /// (as a load generator does), for `duration`; every answer must be 200 or the overload problem.
 async fn closed_loop(app: &TestApp, clients: usize, jpeg: Arc<Vec<u8>>, duration: Duration) -> Outcomes {
@@ -108,14 +113,7 @@ async fn closed_loop(app: &TestApp, clients: usize, jpeg: Arc<Vec<u8>>, duration
         tasks.push(tokio::spawn(async move {
             let mut outcomes = Outcomes::new();
             while Instant::now() < deadline {
-                let started = Instant::now();
-                let response = client
-                    .post(&url)
-                    .header("content-type", "image/jpeg")
-                    .body(jpeg.to_vec())
-                    .send()
-                    .await
-                    .expect("every request is answered");
+                let (response, latency) = post_jpeg(&client, &url, &jpeg).await;
                 let status = response.status().as_u16();
                 let retry_after = response.headers().get("retry-after").map(|v| v.to_str().unwrap().parse().unwrap());
                 let body = response.bytes().await.expect("the body arrives");
@@ -124,7 +122,7 @@ async fn closed_loop(app: &TestApp, clients: usize, jpeg: Arc<Vec<u8>>, duration
                     503 => assert!(String::from_utf8_lossy(&body).contains("/problems/overloaded")),
                     other => panic!("status {other}: {}", String::from_utf8_lossy(&body)),
                 }
-                outcomes.push((status, started.elapsed(), retry_after));
+                outcomes.push((status, latency, retry_after));
             }
             outcomes
         }));
