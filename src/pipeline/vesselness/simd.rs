@@ -8,6 +8,9 @@
 //! `Arch::dispatch` (this crate forbids `unsafe`). Only code inlined into it gets the wider
 //! instructions: callers pass `#[inline(always)] || …` closures, and the row kernels those call are
 //! `#[inline(always)]` too (checked in the disassembly: `vmulps`/`vaddps` on `ymm` registers).
+//!
+//! [`dispatch_simd`] runs loops written in `pulp`'s explicit vectors (the Hessian row passes) the
+//! same way: `f32s` is 8 lanes under x86-64-v3 and one `f32` in the baseline build.
 
 use std::cell::Cell;
 
@@ -18,7 +21,7 @@ thread_local! {
 /// Runs `f` compiled for the best instruction set the CPU has (see the module doc).
 #[inline(always)]
 pub fn dispatch<R>(f: impl FnOnce() -> R) -> R {
-    if PORTABLE_ONLY.with(Cell::get) { pulp::Arch::Scalar.dispatch(Op(f)) } else { pulp::Arch::new().dispatch(Op(f)) }
+    dispatch_simd(Op(f))
 }
 
 /// Runs `op` with the best instruction set's vector type (see the module doc): for loops written
@@ -28,8 +31,8 @@ pub fn dispatch_simd<Op: pulp::WithSimd>(op: Op) -> Op::Output {
     if PORTABLE_ONLY.with(Cell::get) { pulp::Arch::Scalar.dispatch(op) } else { pulp::Arch::new().dispatch(op) }
 }
 
-/// Runs `f` with every [`dispatch`] and [`dispatch_simd`] on this thread using the baseline build: the reference the
-/// wide version is tested against.
+/// Runs `f` with every [`dispatch`] and [`dispatch_simd`] on this thread using the baseline build:
+/// the reference the wide version is tested against.
 pub fn with_portable_code<R>(f: impl FnOnce() -> R) -> R {
     let previous = PORTABLE_ONLY.with(|p| p.replace(true));
     let result = f();
