@@ -213,11 +213,6 @@ impl Admission {
         self.waiting.load(Ordering::SeqCst)
     }
 
-    /// The longest a request waits for a permit before it is refused.
-    pub fn wait(&self) -> Duration {
-        self.wait
-    }
-
     /// Permits not held right now.
     pub fn available(&self) -> usize {
         self.semaphore.available_permits()
