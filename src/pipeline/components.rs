@@ -114,7 +114,7 @@ pub fn remove_small_components(mask: &Mask, options: &SizeFilterOptions) -> Mask
 
 /// The runs `[start, end)` of non-zero values in `row`, appended to `runs`. All-zero stretches are
 /// skipped 16 bytes at a time (a vectorised test).
-fn push_runs(row: &[u8], runs: &mut Vec<(u32, u32)>) {
+pub(super) fn push_runs(row: &[u8], runs: &mut Vec<(u32, u32)>) {
     const SKIP: usize = 16;
     let mut x = 0;
     while x < row.len() {

@@ -29,6 +29,7 @@
 
 use rayon::prelude::*;
 
+use super::components::push_runs;
 use super::definitions::Mask;
 use super::vesselness::simd::dispatch;
 
@@ -86,21 +87,17 @@ const TRANSPOSE_BAND_ROWS: usize = 64;
 
 /// The foreground pixels `[x, y]` of `mask`, row by row.
 fn foreground_pixels(mask: &Mask) -> Vec<[u32; 2]> {
-    // Masks are sparse: skip all-zero runs 16 bytes at a time (vectorised) before looking closer.
-    const RUN: usize = 16;
+    // Masks are sparse: the size filter's run finder skips all-zero stretches 16 bytes at a time.
     let width = mask.width() as usize;
     let mut pixels = Vec::new();
     if width == 0 {
         return pixels;
     }
+    let mut runs = Vec::new();
     for (y, row) in mask.as_raw().chunks_exact(width).enumerate() {
-        for (run_index, run) in row.chunks(RUN).enumerate() {
-            if run.iter().all(|&v| v == 0) {
-                continue;
-            }
-            let x0 = run_index * RUN;
-            pixels.extend(run.iter().enumerate().filter(|(_, v)| **v != 0).map(|(k, _)| [(x0 + k) as u32, y as u32]));
-        }
+        runs.clear();
+        push_runs(row, &mut runs);
+        pixels.extend(runs.iter().flat_map(|&(start, end)| (start..end).map(move |x| [x, y as u32])));
     }
     pixels
 }
