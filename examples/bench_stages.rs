@@ -16,8 +16,8 @@
 //! same pixels gives the same digest; the PNG's size is printed beside it).
 //!
 //! `--scaled` (and the `whole_scaled` stage) runs the request path with the decode-time
-//! downscaling the service uses once `pipeline::analyze` takes the upload's frame
-//! (`decode_image_scaled` with `required_long_side_px`): same analysis and overlay sizes.
+//! downscaling the service uses (`decode_image_scaled` with `required_long_side_px`, then
+//! `analyze_decoded`): same analysis and overlay sizes.
 //!
 //! `stages` runs both presets with `max_side_px = 0` (the image as given) for the stage timings, and
 //! the whole request path (decode → analysis → JSON with the overlay PNG inline) with the preset as

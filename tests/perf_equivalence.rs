@@ -8,7 +8,7 @@ use image::imageops::{self, FilterType};
 use image::{ImageFormat, RgbImage};
 use plantbranch::pipeline::decode::{DecodeLimits, decode_image, decode_image_scaled, required_long_side_px};
 use plantbranch::pipeline::resize::{downscale_area, fit_within};
-use plantbranch::pipeline::{Control, Options, OverlayMode, analyze, analyze_in_frame};
+use plantbranch::pipeline::{Control, Options, OverlayMode, analyze, analyze_decoded};
 
 const LIMITS: DecodeLimits = DecodeLimits { max_pixels: 40_000_000 };
 
@@ -129,8 +129,7 @@ fn the_service_path_from_a_scaled_decode_reports_the_uploads_frame() {
     let scaled = decode_image_scaled(&bytes, &LIMITS, required_long_side_px(&options)).unwrap();
     assert!(scaled.is_reduced());
     let a = analyze(&full.rgb, &options).unwrap();
-    let frame = (scaled.width, scaled.height);
-    let b = analyze_in_frame(&scaled.rgb, frame, &options, &Control::default()).unwrap();
+    let b = analyze_decoded(&scaled, &options, &Control::default()).unwrap();
     assert_eq!((b.width, b.height), (1600, 2852));
     assert_eq!((a.analysed_width, a.analysed_height), (b.analysed_width, b.analysed_height));
     let overlay = |x: &plantbranch::pipeline::Analysis| x.overlay.as_ref().unwrap().dimensions();
@@ -145,6 +144,6 @@ fn the_service_path_from_a_scaled_decode_reports_the_uploads_frame() {
         assert!(ends.iter().all(|(p, q)| p.distance(*q) < tolerance), "{x:?} vs {y:?}");
     }
     // A photo already the size of its frame is analysed as by `analyze`.
-    let c = analyze_in_frame(&full.rgb, (full.width, full.height), &options, &Control::default()).unwrap();
+    let c = analyze_decoded(&full, &options, &Control::default()).unwrap();
     assert_eq!(a.branches, c.branches);
 }

@@ -398,9 +398,9 @@ pub fn analyze_decoded(
 /// [`analyze_with`] for a `photo` that may be a reduced copy of an upload of `frame = (width,
 /// height)` pixels (a DCT-scaled JPEG decode, [`decode::decode_image_scaled`]): the analysis copy
 /// and the overlay have the sizes the full upload would give them, and every coordinate is in the
-/// upload's pixels. With `frame` = the photo's size this is [`analyze_with`]; for a
-/// [`DecodedImage`] use [`analyze_decoded`], which pairs the two for you.
-pub fn analyze_in_frame(
+/// upload's pixels. With `frame` = the photo's size this is [`analyze_with`]; callers reach it
+/// through that or [`analyze_decoded`], which pairs a decode with its frame.
+fn analyze_in_frame(
     photo: &RgbImage,
     frame: (u32, u32),
     options: &Options,
