@@ -7,8 +7,8 @@
 //! cargo run --release --example bench_stages -- png IMAGE [--runs 11]       # PNG settings
 //! cargo run --release --example bench_stages -- decode IMAGE [--runs 11]       # full and DCT-scaled decode
 //! cargo run --release --example bench_stages -- fixture IN OUT.jpg WIDTH HEIGHT  # as benches/pipeline.rs
-//! cargo run --release --example bench_stages -- loop IMAGE [--runs 200] [--preset default] [--scaled] [--pool] [--portable]  # for profilers
-//! cargo run --release --example bench_stages -- digest IMAGE... [--pool]  # a hash of every stage's output, per preset and size
+//! cargo run --release --example bench_stages -- loop IMAGE [--runs 200] [--preset default] [--scaled] [--pool] [--portable|--avx2]  # for profilers
+//! cargo run --release --example bench_stages -- digest IMAGE... [--pool] [--portable|--avx2]  # a hash of every stage's output, per preset and size
 //! ```
 //!
 //! `digest` is the before/after check of speed work: a change that keeps every number keeps every
@@ -327,8 +327,25 @@ fn main() {
     let mask_dir = take("--mask-dir").map(PathBuf::from);
     let preset = take("--preset").unwrap_or_else(|| "default".into());
     let scaled = args.iter().position(|a| a == "--scaled").map(|i| args.remove(i)).is_some();
-    let portable = args.iter().position(|a| a == "--portable").map(|i| args.remove(i)).is_some();
-    let pool = args.iter().position(|a| a == "--pool").map(|i| args.remove(i)).is_some();
+    let mut flag = |name: &str| args.iter().position(|a| a == name).map(|i| args.remove(i)).is_some();
+    let (portable, avx2, pool) = (flag("--portable"), flag("--avx2"), flag("--pool"));
+    // --portable / --avx2 (imply --pool): the baseline or AVX2 build of the dispatched loops
+    // instead of the widest the CPU has. The limit is per thread, hence the pool.
+    let isa = match (portable, avx2) {
+        (true, _) => simd::Isa::Portable,
+        (false, true) => simd::Isa::Avx2,
+        (false, false) => simd::Isa::Best,
+    };
+    let pool = pool || isa != simd::Isa::Best;
+    // --pool: as one job on a 1-thread rayon pool, as the service does (the stages then run serially).
+    let run = |job: &(dyn Fn() + Sync)| {
+        if pool {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("a thread");
+            pool.install(|| simd::with_isa(isa, job));
+        } else {
+            job();
+        }
+    };
     if args.first().map(String::as_str) == Some("fixture") {
         let [_, input, output, w, h] = &args[..] else {
             eprintln!("usage: bench_stages fixture IN OUT.jpg WIDTH HEIGHT");
@@ -352,10 +369,7 @@ fn main() {
             "overlay" => overlay_methods(path, runs.unwrap_or(11)),
             "png" => png_settings(path, runs.unwrap_or(11)),
             "decode" => decode_only(path, runs.unwrap_or(11)),
-            "digest" if pool => {
-                rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("a thread").install(|| digest(path))
-            }
-            "digest" => digest(path),
+            "digest" => run(&|| digest(path)),
             "loop" => {
                 // The whole request path, over and over: a target for perf / callgrind.
                 let bytes = std::fs::read(path).expect("readable image");
@@ -371,15 +385,7 @@ fn main() {
                         });
                     }
                 };
-                // --pool: run as one job on a 1-thread rayon pool, as the service does (the stages
-                // then run serially); --portable (implies --pool): the baseline-ISA build of the
-                // dispatched loops instead of AVX2.
-                if pool || portable {
-                    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("a thread");
-                    pool.install(|| if portable { simd::with_portable_code(requests) } else { requests() });
-                } else {
-                    requests();
-                }
+                run(&requests);
                 eprintln!("{n} requests, {:.3} ms each", t.elapsed().as_secs_f64() * 1e3 / n as f64);
             }
             other => {

@@ -63,6 +63,7 @@ pub fn rgb_to_gray_reference(image: &RgbImage) -> GrayF32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::pipeline::vesselness::simd::{Isa, with_isa};
 
     #[test]
     fn white_maps_to_the_weight_sum() {
@@ -82,8 +83,9 @@ mod tests {
             });
             let fast = rgb_to_gray(&img);
             assert_eq!(fast, rgb_to_gray_reference(&img), "{w}×{h}");
-            let portable = crate::pipeline::vesselness::simd::with_portable_code(|| rgb_to_gray(&img));
-            assert_eq!(portable, fast, "{w}×{h}");
+            for isa in [Isa::Avx2, Isa::Portable] {
+                assert_eq!(with_isa(isa, || rgb_to_gray(&img)), fast, "{w}×{h} {isa:?}");
+            }
         }
     }
 

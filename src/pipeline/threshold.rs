@@ -141,6 +141,7 @@ pub fn binarize(image: &GrayF32, level: f32) -> Mask {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::pipeline::vesselness::simd::{Isa, with_isa};
 
     fn image(values: &[f32]) -> GrayF32 {
         GrayF32::from_raw(values.len() as u32, 1, values.to_vec()).unwrap()
@@ -199,7 +200,9 @@ mod tests {
             reference[quantise(v)] += 1;
         }
         assert_eq!(histogram(&values), reference);
-        assert_eq!(crate::pipeline::vesselness::simd::with_portable_code(|| histogram(&values)), reference);
+        for isa in [Isa::Avx2, Isa::Portable] {
+            assert_eq!(with_isa(isa, || histogram(&values)), reference, "{isa:?}");
+        }
         assert_eq!(histogram(&[]), [0u64; 256]);
     }
 

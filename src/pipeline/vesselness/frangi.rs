@@ -429,6 +429,7 @@ fn to_image(w: u32, h: u32, data: Vec<f32>) -> GrayF32 {
 
 #[cfg(test)]
 mod tests {
+    use super::super::simd::{Isa, with_isa};
     use super::*;
     use image::Luma;
 
@@ -503,10 +504,12 @@ mod tests {
         {
             let o = options(style, &[0.55, 1.5, 4.0], c, RidgePolarity::Dark);
             let wide = frangi_with(&image, &o, Execution::Serial);
-            let portable = super::super::simd::with_portable_code(|| frangi_with(&image, &o, Execution::Serial));
-            assert_eq!(wide, portable, "{style:?}");
-            let two_pass = super::super::simd::with_portable_code(|| frangi_impl(&image, &o, Execution::Serial, 0));
-            assert_eq!(wide, two_pass, "{style:?}");
+            for isa in [Isa::Avx2, Isa::Portable] {
+                let narrow = with_isa(isa, || frangi_with(&image, &o, Execution::Serial));
+                assert_eq!(wide, narrow, "{style:?} {isa:?}");
+                let two_pass = with_isa(isa, || frangi_impl(&image, &o, Execution::Serial, 0));
+                assert_eq!(wide, two_pass, "{style:?} {isa:?}");
+            }
         }
     }
 

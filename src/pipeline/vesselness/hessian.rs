@@ -11,8 +11,8 @@
 //! (smooth, first, second) into three full-size buffers; the vertical pass combines, for one output
 //! row, the buffered rows `y ± j` into `xx`, `xy`, `yy`. Both go block by block along the row —
 //! two vectors of columns, each block's three sums held in registers over all taps (even/odd
-//! kernel symmetry halves the multiplies) and stored once — in `pulp`'s explicit vectors, 8 lanes
-//! wide under [`super::simd::dispatch_simd`]. With
+//! kernel symmetry halves the multiplies) and stored once — in `pulp`'s explicit vectors, 16 lanes
+//! wide with AVX-512 and 8 with AVX2 under [`super::simd::dispatch_simd`]. With
 //! [`Execution::Parallel`] rayon splits the rows into tasks of at least [`ROWS_PER_TASK`] rows; each
 //! task owns its scratch row buffers, and every row is computed by the same code in both modes, so
 //! the parallel output is bit-identical to the serial one.

@@ -8,7 +8,7 @@
 //! - [`kernels`]: the 1-D Gaussian-derivative kernels, Kroon's and our zero-sum ones.
 //! - [`hessian`]: the σ²-scaled Hessian at one scale, and 2×2 eigenvalues.
 //! - [`frangi`](mod@frangi): the multi-scale measure.
-//! - [`simd`]: run-time choice of AVX2 + FMA or the portable build for the row loops.
+//! - [`simd`]: run-time choice of AVX-512, AVX2 + FMA or the portable build for the row loops.
 
 pub mod frangi;
 pub mod hessian;
