@@ -187,14 +187,17 @@ pub(super) fn tally(
     let n_theta = trig.len();
     bins.resize(xs.len(), 0);
     dispatch(
+        // `move`: n_theta by value (captured by reference it was re-read from memory at every
+        // vote); with the column as a slice, a multiply and the bounds check are left per vote.
         #[inline(always)]
-        || {
+        move || {
             for (t, &cs) in trig.iter().enumerate() {
                 rho_bins(xs, ys, cs, binning, bins);
+                let column = &mut votes[t..];
                 match tally {
-                    Tally::Add => bins.iter().for_each(|&bin| votes[bin as usize * n_theta + t] += 1),
+                    Tally::Add => bins.iter().for_each(|&bin| column[bin as usize * n_theta] += 1),
                     Tally::Remove => bins.iter().for_each(|&bin| {
-                        let v = &mut votes[bin as usize * n_theta + t];
+                        let v = &mut column[bin as usize * n_theta];
                         *v = v.saturating_sub(1);
                     }),
                 }

@@ -26,6 +26,7 @@ use super::hough::{
     Accumulator, HoughSegment, Peak, SegmentOptions, Tally, pixels_in_bin, rho_binning, split_into_segments, tally,
     trig_table,
 };
+use super::vesselness::simd::dispatch;
 
 /// Tunables of [`progressive_segments`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -83,8 +84,7 @@ fn search(
     let mut votes = acc.votes.clone();
     let mut dead = vec![false; votes.len()];
     // Largest votes first; on ties the lowest cell index (row-major ρ, θ), so the order is fixed.
-    let mut heap: BinaryHeap<(u32, Reverse<u32>)> =
-        votes.iter().enumerate().filter(|(_, v)| **v >= useful).map(|(i, &v)| (v, Reverse(i as u32))).collect();
+    let mut heap = BinaryHeap::from(cells_at_least(&votes, useful));
     let trig = trig_table(acc);
     let binning = rho_binning(&acc.rhos_px);
     // The pixels erased for one bin, whose votes are then taken back all at once (vectorised).
@@ -145,6 +145,30 @@ fn search(
     }
     (found, work, votes)
 }
+
+/// The cells of `votes` with at least `min` votes, as heap entries `(votes, Reverse(index))` in
+/// index order. Most cells of a sparse mask's accumulator are below `min`: blocks of
+/// [`SCAN_BLOCK`] cells are skipped on their maximum (a vectorised reduction) before any cell of
+/// them is looked at.
+fn cells_at_least(votes: &[u32], min: u32) -> Vec<(u32, Reverse<u32>)> {
+    let mut cells = Vec::new();
+    dispatch(
+        #[inline(always)]
+        || {
+            for (k, block) in votes.chunks(SCAN_BLOCK).enumerate() {
+                if block.iter().fold(0, |m, &v| m.max(v)) >= min {
+                    let first = k * SCAN_BLOCK;
+                    let kept = block.iter().enumerate().filter(|&(_, &v)| v >= min);
+                    cells.extend(kept.map(|(i, &v)| (v, Reverse((first + i) as u32))));
+                }
+            }
+        },
+    );
+    cells
+}
+
+/// Cells per block of [`cells_at_least`]'s scan.
+const SCAN_BLOCK: usize = 256;
 
 /// Clears every foreground pixel of `mask` within `radius` of the segment `piece` (a capsule around
 /// it) and calls `on_erase(x, y)` for each. The segment's own pixels are always cleared.
@@ -263,6 +287,25 @@ mod tests {
         assert_eq!(found.len(), 2);
         assert!(left.pixels().filter(|p| p[0] != 0).count() < mask.pixels().filter(|p| p[0] != 0).count() / 4);
         assert_eq!(votes, hough_transform(&left, &HOUGH).votes, "the votes left are the remaining pixels' votes");
+    }
+
+    #[test]
+    fn the_block_scan_keeps_exactly_the_cells_at_or_above_the_minimum() {
+        // Lengths around the block size, large values in the first, a middle and the last cell;
+        // every value present as the minimum, so that some block's maximum equals it.
+        for len in [0, 1, SCAN_BLOCK - 1, SCAN_BLOCK, SCAN_BLOCK + 1, 3 * SCAN_BLOCK + 17] {
+            let votes: Vec<u32> =
+                (0..len).map(|i| if i % 97 == 0 || i + 1 == len { 50 + i as u32 % 7 } else { i as u32 % 40 }).collect();
+            for min in votes.iter().copied().chain([1, 1000]) {
+                let naive: Vec<(u32, Reverse<u32>)> = votes
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, v)| **v >= min)
+                    .map(|(i, &v)| (v, Reverse(i as u32)))
+                    .collect();
+                assert_eq!(cells_at_least(&votes, min), naive, "len {len} min {min}");
+            }
+        }
     }
 
     #[test]
