@@ -97,7 +97,7 @@ pub fn write_dump(dir: &Path, stages: &Stages, overlay_png: &[u8]) -> std::io::R
 /// curl).
 #[derive(Debug, Clone, Args)]
 pub struct HealthcheckArgs {
-    /// The service's address; an unspecified host (0.0.0.0, [::]) means this machine.
+    /// The service's address; an unspecified host (0.0.0.0, `[::]`) means this machine.
     #[arg(long, env = "PLANTBRANCH_ADDR", default_value = "127.0.0.1:8080")]
     pub addr: String,
     /// Give up after this many milliseconds.

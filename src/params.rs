@@ -1,4 +1,4 @@
-//! The parameter keys (DESIGN.md §3a), parsed once at the edge into [`pipeline::Options`].
+//! The parameter keys (DESIGN.md §3a), parsed once at the edge into [`crate::pipeline::Options`].
 //!
 //! The same keys arrive as text (`--set KEY=VALUE`, the query string) or as JSON (the multipart
 //! `params` part). Unknown keys, wrong types and out-of-range values are errors naming the key and

@@ -49,7 +49,7 @@ pub fn routes() -> Router<AppState> {
         .route("/docs", get(docs::docs))
 }
 
-/// The whole service: [`routes`] with the layer stack and `state`.
+/// The whole service: [`routes()`] with the layer stack and `state`.
 pub fn app(state: AppState) -> Router {
     with_layers(routes(), state)
 }

@@ -25,8 +25,8 @@ fn gray_of(r: f32, g: f32, b: f32) -> f32 {
 
 /// Converts an RGB photo to grey levels in `[0, 255]`.
 ///
-/// Block by block ([`BLOCK_PX`] pixels): the interleaved bytes are split into R, G and B arrays,
-/// then [`gray_of`] runs over the arrays, vectorised under [`dispatch`]. The same IEEE operations in
+/// Block by block (`BLOCK_PX` pixels): the interleaved bytes are split into R, G and B arrays,
+/// then `gray_of` runs over the arrays, vectorised under [`dispatch`]. The same IEEE operations in
 /// the same order as [`rgb_to_gray_reference`], so the same values bit for bit (tested).
 pub fn rgb_to_gray(image: &RgbImage) -> GrayF32 {
     let rgb = image.as_raw();

@@ -254,7 +254,7 @@ impl SeparableHessian {
     }
 
     /// The vertical pass for output row `y`, after [`Self::prepare`] with the same `kernels`
-    /// (in the widest vectors the CPU has, see [`VerticalRow`]).
+    /// (in the widest vectors the CPU has, see the module doc).
     #[inline(always)]
     pub fn row<'s>(&self, kernels: &ScaleKernels, y: usize, scratch: &'s mut RowScratch) -> HessianRow<'s> {
         let (w, h) = (self.width, self.height);

@@ -5,10 +5,11 @@
 //!
 //! LLVM auto-vectorises the loops in every version. Rust never contracts `a * b + c` into a fused
 //! multiply-add, and lane-wise IEEE arithmetic does not depend on the vector width, so all versions
-//! give bit-identical results (tested in [`super::frangi`]). The dispatch is `pulp`'s safe
-//! `Arch::dispatch` (this crate forbids `unsafe`). Only code inlined into it gets the wider
-//! instructions: callers pass `#[inline(always)] || …` closures, and the row kernels those call are
-//! `#[inline(always)]` too (checked in the disassembly: `vmulps`/`vaddps` on `ymm` registers).
+//! give bit-identical results (tested in the [`frangi`](mod@super::frangi) module). The dispatch
+//! is `pulp`'s safe `Arch::dispatch` (this crate forbids `unsafe`). Only code inlined into it gets
+//! the wider instructions: callers pass `#[inline(always)] || …` closures, and the row kernels those
+//! call are `#[inline(always)]` too (checked in the disassembly: `vmulps`/`vaddps` on `ymm`
+//! registers with AVX2, `zmm` with AVX-512).
 //!
 //! [`dispatch_simd`] runs loops written in `pulp`'s explicit vectors (the Hessian row passes) the
 //! same way: `f32s` is 16 lanes under x86-64-v4, 8 under x86-64-v3 and one `f32` in the baseline
