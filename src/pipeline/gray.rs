@@ -13,7 +13,7 @@ use super::vesselness::simd::dispatch;
 pub const RGB2GRAY_WEIGHTS: [f32; 3] = [0.2989, 0.5870, 0.1140];
 
 /// Pixels converted per block of [`rgb_to_gray`]: the channels are split into three arrays of this
-/// length, so that the weighted sum runs 8 lanes wide.
+/// length, so that the weighted sum runs as wide as the CPU's vectors (16 lanes with AVX-512).
 const BLOCK_PX: usize = 64;
 
 /// One pixel's grey level: `wr·R + wg·G + wb·B`, summed left to right.

@@ -85,7 +85,7 @@ pub fn downscale_area(photo: &RgbImage, width: u32, height: u32) -> RgbImage {
     let dst_stride = width as usize * 3;
     let mut out = vec![0u8; dst_stride * height as usize];
     let row_job = |acc: &mut Vec<u32>, (y, out_row): (usize, &mut [u8])| {
-        // AVX2 when the CPU has it: the vertical pass's u32 multiply-adds go 8 lanes wide.
+        // AVX-512 or AVX2 when the CPU has it: the vertical pass's u32 multiply-adds go 16 or 8 lanes wide.
         dispatch(
             #[inline(always)]
             || {

@@ -76,7 +76,7 @@ const FLUSH_EVERY_BLOCKS: usize = 1 << 20;
 
 /// The 256-bin histogram of [`quantise`]`(v)` over `values`.
 ///
-/// Block by block: the levels are computed first, 8 lanes wide under [`dispatch`] (the same
+/// Block by block: the levels are computed first, vectorised under [`dispatch`] (the same
 /// operations per value as `quantise` alone), then counted into four interleaved tables, so that
 /// runs of equal levels — most of a vesselness map is 0 — do not wait on one counter's previous
 /// increment.
