@@ -53,15 +53,17 @@ spec:
             periodSeconds: 5
             timeoutSeconds: 2
             failureThreshold: 2
-          # Two workers: the server's peak RSS measured 244-310 MB with 12 MP uploads, four at once
-          # (docs/performance.md, bench/load.sh); the limit leaves room for larger uploads.
+          # Two workers. Peak RSS grows with the upload's pixels under preset=paper, which analyses at
+          # full size: two 40 MP (PLANTBRANCH_MAX_PIXELS) paper requests at once took the server to
+          # 1.87-1.94 GB VmHWM (README, Deployment); 12 MP uploads under bench/load.sh stay near 220 MB.
+          # Lower PLANTBRANCH_MAX_PIXELS with the limit (about 23 MB a megapixel a worker).
           resources:
             requests:
               cpu: "2"
               memory: 512Mi
             limits:
               cpu: "2"
-              memory: 1Gi
+              memory: 2560Mi
           securityContext:
             allowPrivilegeEscalation: false
             readOnlyRootFilesystem: true
