@@ -326,9 +326,8 @@ fn main() {
     let runs: Option<usize> = take("--runs").map(|r| r.parse().expect("--runs N"));
     let mask_dir = take("--mask-dir").map(PathBuf::from);
     let preset = take("--preset").unwrap_or_else(|| "default".into());
-    let scaled = args.iter().position(|a| a == "--scaled").map(|i| args.remove(i)).is_some();
     let mut flag = |name: &str| args.iter().position(|a| a == name).map(|i| args.remove(i)).is_some();
-    let (portable, avx2, pool) = (flag("--portable"), flag("--avx2"), flag("--pool"));
+    let (scaled, portable, avx2, pool) = (flag("--scaled"), flag("--portable"), flag("--avx2"), flag("--pool"));
     // --portable / --avx2 (imply --pool): the baseline or AVX2 build of the dispatched loops
     // instead of the widest the CPU has. The limit is per thread, hence the pool.
     let isa = match (portable, avx2) {
