@@ -83,7 +83,7 @@ mod tests {
             });
             let fast = rgb_to_gray(&img);
             assert_eq!(fast, rgb_to_gray_reference(&img), "{w}×{h}");
-            for isa in [Isa::Avx2, Isa::Portable] {
+            for isa in Isa::NARROWER {
                 assert_eq!(with_isa(isa, || rgb_to_gray(&img)), fast, "{w}×{h} {isa:?}");
             }
         }

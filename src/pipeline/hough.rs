@@ -174,8 +174,9 @@ pub(super) enum Tally {
 /// `trig.len()` columns (`trig[t]` = `(cos θ, sin θ)` of column `t`): per θ column, every pixel's ρ
 /// bin (module doc, *Binning*) into `bins`, then one count per pixel. `bins` is scratch.
 ///
-/// The bin loop runs under [`dispatch`] (8 `f64` lanes with AVX-512, 4 with AVX2, 2 without); the products and
-/// sums are the same IEEE operations in any width (Rust never fuses them), so the bins are too.
+/// The bin loop runs under [`dispatch`] (8 `f64` lanes with AVX-512, 4 with AVX2, 2 without); the
+/// products and sums are the same IEEE operations in any width (Rust never fuses them), so the
+/// bins are too.
 pub(super) fn tally(
     votes: &mut [u32],
     trig: &[(f64, f64)],

@@ -200,7 +200,7 @@ mod tests {
             reference[quantise(v)] += 1;
         }
         assert_eq!(histogram(&values), reference);
-        for isa in [Isa::Avx2, Isa::Portable] {
+        for isa in Isa::NARROWER {
             assert_eq!(with_isa(isa, || histogram(&values)), reference, "{isa:?}");
         }
         assert_eq!(histogram(&[]), [0u64; 256]);

@@ -504,7 +504,7 @@ mod tests {
         {
             let o = options(style, &[0.55, 1.5, 4.0], c, RidgePolarity::Dark);
             let wide = frangi_with(&image, &o, Execution::Serial);
-            for isa in [Isa::Avx2, Isa::Portable] {
+            for isa in Isa::NARROWER {
                 let narrow = with_isa(isa, || frangi_with(&image, &o, Execution::Serial));
                 assert_eq!(wide, narrow, "{style:?} {isa:?}");
                 let two_pass = with_isa(isa, || frangi_impl(&image, &o, Execution::Serial, 0));

@@ -29,6 +29,11 @@ pub enum Isa {
     Portable,
 }
 
+impl Isa {
+    /// Every cap below [`Isa::Best`]: the builds the widest one is tested against.
+    pub const NARROWER: [Isa; 2] = [Isa::Avx2, Isa::Portable];
+}
+
 thread_local! {
     static LIMIT: Cell<Isa> = const { Cell::new(Isa::Best) };
 }
@@ -61,7 +66,8 @@ fn avx2_or_baseline() -> pulp::Arch {
 }
 
 /// Runs `f` with every [`dispatch`] and [`dispatch_simd`] on this thread using at most `isa`: the
-/// narrower builds the widest one is tested against, and what `bench_stages --portable` / `--avx2` measure.
+/// narrower builds the widest one is tested against ([`Isa::NARROWER`]), and what
+/// `bench_stages --portable` / `--avx2` measure.
 pub fn with_isa<R>(isa: Isa, f: impl FnOnce() -> R) -> R {
     let previous = LIMIT.with(|limit| limit.replace(isa));
     let result = f();
