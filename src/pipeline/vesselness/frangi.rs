@@ -5,7 +5,7 @@ use std::borrow::Cow;
 use image::ImageBuffer;
 use rayon::prelude::*;
 
-use super::hessian::{Execution, HessianRow, ROWS_PER_TASK, RowScratch, SeparableHessian, eigenvalues};
+use super::hessian::{Execution, HessianRow, ROWS_PER_TASK, eigenvalues, for_each_row};
 use super::kernels::ScaleKernels;
 use super::simd::dispatch;
 use super::spare;
@@ -116,7 +116,6 @@ fn frangi_impl(image: &GrayF32, options: &FrangiOptions, execution: Execution, c
             (Cow::Owned(centred), options.sigmas.iter().map(|&s| ScaleKernels::zero_sum(s)).collect())
         }
     };
-    let mut engine = SeparableHessian::new(width, height);
 
     // Rejected where sign·λb < 0: λb < 0 for dark ridges, λb > 0 for bright ones.
     let sign = match options.polarity {
@@ -133,10 +132,9 @@ fn frangi_impl(image: &GrayF32, options: &FrangiOptions, execution: Execution, c
             // term, 0 where the polarity rejects the pixel, and S²), then take c from the norms.
             let mut factors: Vec<(Vec<f32>, Vec<f32>)> = Vec::with_capacity(kernels.len());
             for k in &kernels {
-                engine.prepare(&input, k, execution);
                 // Written in full by `cache_scale` before anything reads them.
                 let (mut blob, mut s2) = (spare::take(width * height), spare::take(width * height));
-                cache_scale(&engine, k, execution, width, blobness, &mut out, &mut blob, &mut s2);
+                cache_scale(&input, width, k, execution, blobness, &mut out, &mut blob, &mut s2);
                 factors.push((blob, s2));
             }
             let c = auto_structure_constant(&out);
@@ -183,15 +181,14 @@ fn frangi_impl(image: &GrayF32, options: &FrangiOptions, execution: Execution, c
             // Large images: two passes of convolutions instead of caching every scale.
             // First pass: the largest squared Frobenius norm over all scales, per pixel in `out`.
             for k in &kernels {
-                engine.prepare(&input, k, execution);
                 for_each_row(
-                    &engine,
+                    &input,
+                    width,
                     k,
                     execution,
-                    &mut out,
-                    width,
+                    [&mut out],
                     #[inline(always)]
-                    |row, out_row| {
+                    |row, [out_row]| {
                         for (o, ((&xx, &xy), &yy)) in out_row.iter_mut().zip(row.xx.iter().zip(row.xy).zip(row.yy)) {
                             *o = o.max(frobenius_sq(xx, xy, yy));
                         }
@@ -209,15 +206,14 @@ fn frangi_impl(image: &GrayF32, options: &FrangiOptions, execution: Execution, c
 
     let measure = measure(c);
     for k in &kernels {
-        engine.prepare(&input, k, execution);
         for_each_row(
-            &engine,
+            &input,
+            width,
             k,
             execution,
-            &mut out,
-            width,
+            [&mut out],
             #[inline(always)]
-            |row, out_row| measure.accumulate_row(row, out_row),
+            |row, [out_row]| measure.accumulate_row(row, out_row),
         );
     }
     to_image(w, h, out)
@@ -332,77 +328,31 @@ fn auto_structure_constant(max_norm_sq: &[f32]) -> Option<f32> {
 /// [`Blobness::factors`] into `blob`, `s2`.
 #[allow(clippy::too_many_arguments)]
 fn cache_scale(
-    engine: &SeparableHessian,
+    image: &[f32],
+    width: usize,
     kernels: &ScaleKernels,
     execution: Execution,
-    width: usize,
     blobness: Blobness,
     norm: &mut [f32],
     blob: &mut [f32],
     s2: &mut [f32],
 ) {
-    type Rows<'a> = ((&'a mut [f32], &'a mut [f32]), &'a mut [f32]);
-    let job = |scratch: &mut RowScratch, (y, ((norm, blob), s2)): (usize, Rows<'_>)| {
-        dispatch(
-            #[inline(always)]
-            || {
-                let row = engine.row(kernels, y, scratch);
-                let pixels = norm.iter_mut().zip(blob.iter_mut().zip(s2.iter_mut()));
-                for ((n, (b, s)), ((&xx, &xy), &yy)) in pixels.zip(row.xx.iter().zip(row.xy).zip(row.yy)) {
-                    *n = n.max(frobenius_sq(xx, xy, yy));
-                    let (la, lb) = eigenvalues(xx, xy, yy);
-                    (*b, *s) = blobness.factors(la, lb);
-                }
-            },
-        )
-    };
-    match execution {
-        Execution::Serial => {
-            let mut scratch = RowScratch::new(width);
-            norm.chunks_mut(width)
-                .zip(blob.chunks_mut(width))
-                .zip(s2.chunks_mut(width))
-                .enumerate()
-                .for_each(|item| job(&mut scratch, item));
-        }
-        Execution::Parallel => norm
-            .par_chunks_mut(width)
-            .zip(blob.par_chunks_mut(width))
-            .zip(s2.par_chunks_mut(width))
-            .enumerate()
-            .with_min_len(ROWS_PER_TASK)
-            .for_each_init(|| RowScratch::new(width), job),
-    }
-}
-
-/// Calls `visit` with the Hessian row `y` and the output row `y`, for every row.
-fn for_each_row<F>(
-    engine: &SeparableHessian,
-    kernels: &ScaleKernels,
-    execution: Execution,
-    out: &mut [f32],
-    width: usize,
-    visit: F,
-) where
-    F: Fn(HessianRow<'_>, &mut [f32]) + Sync,
-{
-    let job = |scratch: &mut RowScratch, (y, out_row): (usize, &mut [f32])| {
-        dispatch(
-            #[inline(always)]
-            || visit(engine.row(kernels, y, scratch), out_row),
-        )
-    };
-    match execution {
-        Execution::Serial => {
-            let mut scratch = RowScratch::new(width);
-            out.chunks_mut(width).enumerate().for_each(|item| job(&mut scratch, item));
-        }
-        Execution::Parallel => out
-            .par_chunks_mut(width)
-            .enumerate()
-            .with_min_len(ROWS_PER_TASK)
-            .for_each_init(|| RowScratch::new(width), job),
-    }
+    for_each_row(
+        image,
+        width,
+        kernels,
+        execution,
+        [norm, blob, s2],
+        #[inline(always)]
+        |row, [norm, blob, s2]| {
+            let pixels = norm.iter_mut().zip(blob.iter_mut().zip(s2.iter_mut()));
+            for ((n, (b, s)), ((&xx, &xy), &yy)) in pixels.zip(row.xx.iter().zip(row.xy).zip(row.yy)) {
+                *n = n.max(frobenius_sq(xx, xy, yy));
+                let (la, lb) = eigenvalues(xx, xy, yy);
+                (*b, *s) = blobness.factors(la, lb);
+            }
+        },
+    );
 }
 
 /// `e^x` for `x ≤ 0` (clamped at −87, where it is ≈ 1.6e-38), relative error below 3e-7, without

@@ -7,15 +7,19 @@
 //! `[Hrr, Hrc, Hcc] = [yy, xy, xx]`.
 //!
 //! # Layout of the fast path
-//! Two passes per scale. The horizontal pass filters each row with the three 1-D kernels at once
-//! (smooth, first, second) into three full-size buffers; the vertical pass combines, for one output
-//! row, the buffered rows `y ± j` into `xx`, `xy`, `yy`. Both go block by block along the row —
-//! two vectors of columns, each block's three sums held in registers over all taps (even/odd
-//! kernel symmetry halves the multiplies) and stored once — in `pulp`'s explicit vectors, 16 lanes
-//! wide with AVX-512 and 8 with AVX2 under [`super::simd::dispatch_simd`]. With
-//! [`Execution::Parallel`] rayon splits the rows into tasks of at least [`ROWS_PER_TASK`] rows; each
-//! task owns its scratch row buffers, and every row is computed by the same code in both modes, so
-//! the parallel output is bit-identical to the serial one.
+//! Two passes per scale, streamed row by row. The horizontal pass filters an image row with the
+//! three 1-D kernels at once (smooth, first, second) into a ring of `2·radius + 1` rows; the
+//! vertical pass combines, for one output row, the ring's rows `y ± j` into `xx`, `xy`, `yy`, which
+//! the caller consumes at once (`for_each_row`), so no full-size intermediate plane exists (the
+//! three planes of the horizontal pass were 12 bytes a pixel, half the peak of a large `paper`
+//! analysis, and read back from memory rather than cache). Both passes go block by block along the
+//! row — two vectors of columns, each block's three sums held in registers over all taps
+//! (even/odd kernel symmetry halves the multiplies) and stored once — in `pulp`'s explicit
+//! vectors, 16 lanes wide with AVX-512 and 8 with AVX2 under [`super::simd::dispatch_simd`]. With
+//! [`Execution::Parallel`] rayon splits the bands of [`ROWS_PER_TASK`] rows among its jobs, each
+//! job with its own ring, which refilters the `2·radius` rows above its first row; every row is
+//! computed by the same code in both modes, so the parallel output is bit-identical to the serial
+//! one.
 
 use image::ImageBuffer;
 use pulp::Simd;
@@ -23,7 +27,6 @@ use rayon::prelude::*;
 
 use super::kernels::{Border, ScaleKernels, full_kernel};
 use super::simd::{dispatch, dispatch_simd};
-use super::spare;
 use crate::pipeline::definitions::GrayF32;
 
 /// Images with at least this many pixels (256 × 256) use rayon in [`Execution::for_size`] (when
@@ -61,9 +64,6 @@ impl Execution {
     }
 }
 
-/// Three mutable rows as the nested tuple `zip` produces.
-type MutRows3<'a> = ((&'a mut [f32], &'a mut [f32]), &'a mut [f32]);
-
 /// The three σ²-scaled Hessian components of an image, each the size of the image.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Hessian {
@@ -90,41 +90,73 @@ pub struct HessianRow<'a> {
 pub fn hessian(image: &GrayF32, kernels: &ScaleKernels, execution: Execution) -> Hessian {
     let (w, h) = (image.width() as usize, image.height() as usize);
     let mut planes = [vec![0.0f32; w * h], vec![0.0f32; w * h], vec![0.0f32; w * h]];
-    if w > 0 && h > 0 {
-        let mut engine = SeparableHessian::new(w, h);
-        engine.prepare(image.as_raw(), kernels, execution);
-        let [xx, xy, yy] = &mut planes;
-        let row_job = |scratch: &mut RowScratch, (y, ((xx, xy), yy)): (usize, MutRows3<'_>)| {
-            dispatch(
-                #[inline(always)]
-                || {
-                    let row = engine.row(kernels, y, scratch);
-                    xx.copy_from_slice(row.xx);
-                    xy.copy_from_slice(row.xy);
-                    yy.copy_from_slice(row.yy);
-                },
-            )
-        };
-        match execution {
-            Execution::Serial => {
-                let mut scratch = RowScratch::new(w);
-                xx.chunks_mut(w)
-                    .zip(xy.chunks_mut(w))
-                    .zip(yy.chunks_mut(w))
-                    .enumerate()
-                    .for_each(|item| row_job(&mut scratch, item));
-            }
-            Execution::Parallel => xx
-                .par_chunks_mut(w)
-                .zip(xy.par_chunks_mut(w))
-                .zip(yy.par_chunks_mut(w))
-                .enumerate()
-                .with_min_len(ROWS_PER_TASK)
-                .for_each_init(|| RowScratch::new(w), row_job),
-        }
-    }
+    let [xx, xy, yy] = &mut planes;
+    for_each_row(
+        image.as_raw(),
+        w,
+        kernels,
+        execution,
+        [xx, xy, yy],
+        #[inline(always)]
+        |row, [xx, xy, yy]| {
+            xx.copy_from_slice(row.xx);
+            xy.copy_from_slice(row.xy);
+            yy.copy_from_slice(row.yy);
+        },
+    );
     let [xx, xy, yy] = planes.map(|p| to_image(w, h, p));
     Hessian { xx, xy, yy }
+}
+
+/// Calls `visit` with the Hessian of every row `y` of `image` (row-major, `width` columns) and the
+/// rows `y` of the `N` planes of `outs` (each the size of the image), in the widest vectors the CPU
+/// has: on this thread, or under [`Execution::Parallel`] in bands of rows across rayon's pool.
+///
+/// The rows go in bands of [`ROWS_PER_TASK`], in order through one [`RowWindow`] per rayon job
+/// (one in all when serial): the whole pass holds a few rows per task instead of three full
+/// planes, and only a job's first band filters the `2·radius` rows above it a second time.
+pub(super) fn for_each_row<const N: usize, F>(
+    image: &[f32],
+    width: usize,
+    kernels: &ScaleKernels,
+    execution: Execution,
+    outs: [&mut [f32]; N],
+    visit: F,
+) where
+    F: Fn(HessianRow<'_>, [&mut [f32]; N]) + Sync,
+{
+    if width == 0 || image.is_empty() {
+        return;
+    }
+    let height = image.len() / width;
+    assert_eq!(image.len(), width * height, "the image is not a whole number of rows");
+    assert!(outs.iter().all(|p| p.len() == image.len()), "every output plane is the size of the image");
+    let band_rows = ROWS_PER_TASK;
+    let job = |window: &mut RowWindow<'_>, (band, planes): (usize, [&mut [f32]; N])| {
+        dispatch(
+            #[inline(always)]
+            || {
+                let mut rows = planes.map(|plane| plane.chunks_mut(width));
+                for y in band * band_rows..((band + 1) * band_rows).min(height) {
+                    let out = rows.each_mut().map(|rows| rows.next().expect("one output row per image row"));
+                    visit(window.row(image, y), out);
+                }
+            },
+        )
+    };
+    let mut chunks = outs.map(|plane| plane.chunks_mut(band_rows * width));
+    let bands: Vec<[&mut [f32]; N]> = (0..height.div_ceil(band_rows))
+        .map(|_| chunks.each_mut().map(|chunks| chunks.next().expect("one chunk per band")))
+        .collect();
+    match execution {
+        Execution::Serial => {
+            let mut window = RowWindow::new(width, height, kernels);
+            bands.into_iter().enumerate().for_each(|band| job(&mut window, band));
+        }
+        Execution::Parallel => {
+            bands.into_par_iter().enumerate().for_each_init(|| RowWindow::new(width, height, kernels), job)
+        }
+    }
 }
 
 /// The Hessian by direct 2-D correlation with the outer products of the kernels, accumulated in
@@ -171,114 +203,87 @@ pub fn eigenvalues(xx: f32, xy: f32, yy: f32) -> (f32, f32) {
     if plus.abs() > minus.abs() { (minus, plus) } else { (plus, minus) }
 }
 
-/// Working memory of the separable Hessian for one image size, reused across scales.
+/// The horizontal-pass rows one task holds, and its vertical-pass output row.
+///
+/// A ring of `slots = min(2·radius + 1, height)` rows per factor (smooth, first, second) and a
+/// row of zeros (rows outside the image under [`Border::Zero`]); image row `s` is filtered into
+/// slot `s mod slots` when first needed. The rows that output row `y` reads, `y ± j` mapped by the
+/// border rule, form an interval of at most `slots` rows (neighbouring positions map to the same
+/// or neighbouring rows), so they sit in distinct slots, and rows visited in order filter each
+/// image row once, plus `2·radius` rows when a band starts inside the image.
 #[derive(Debug, Clone)]
-pub struct SeparableHessian {
+struct RowWindow<'k> {
     width: usize,
     height: usize,
-    /// Horizontal-pass outputs, row-major `width × (height + 1)`: each row filtered by the
-    /// smoothing, first- and second-derivative kernels. The extra last row stays 0; it stands in
-    /// for rows outside the image under [`Border::Zero`].
-    smooth: Vec<f32>,
-    first: Vec<f32>,
-    second: Vec<f32>,
-}
-
-impl Drop for SeparableHessian {
-    fn drop(&mut self) {
-        for plane in [&mut self.smooth, &mut self.first, &mut self.second] {
-            spare::give_back(std::mem::take(plane));
-        }
-    }
-}
-
-/// Per-task scratch rows for the vertical pass.
-#[derive(Debug, Clone)]
-pub struct RowScratch {
-    xx: Vec<f32>,
-    xy: Vec<f32>,
-    yy: Vec<f32>,
-    /// For each tap j = 0..=radius, the buffer offsets of source rows y + j and y − j.
+    kernels: &'k ScaleKernels,
+    slots: usize,
+    /// The image row in each slot.
+    held: Vec<Option<usize>>,
+    /// Smooth, first, second: `slots + 1` rows each, the last one 0.
+    planes: [Vec<f32>; 3],
+    /// One image row with `radius` border values on each side.
+    padded: Vec<f32>,
+    /// The xx, xy, yy output row.
+    out: [Vec<f32>; 3],
+    /// For each tap j = 0..=radius, the offsets in `planes` of the rows y + j and y − j.
     rows: Vec<(usize, usize)>,
 }
 
-impl RowScratch {
-    /// Scratch for rows of `width` pixels.
-    pub fn new(width: usize) -> Self {
-        RowScratch { xx: vec![0.0; width], xy: vec![0.0; width], yy: vec![0.0; width], rows: Vec::new() }
-    }
-}
-
-impl SeparableHessian {
-    /// Buffers for a `width × height` image (both non-zero). They come from this thread's spares
-    /// when it has some (`prepare` overwrites every row but the zero one, which is cleared here)
-    /// and go back to them when dropped.
-    pub fn new(width: usize, height: usize) -> Self {
+impl<'k> RowWindow<'k> {
+    /// An empty window over an image of `width × height` (both non-zero) for `kernels`.
+    fn new(width: usize, height: usize, kernels: &'k ScaleKernels) -> Self {
         debug_assert!(width > 0 && height > 0);
-        let n = width * (height + 1);
-        let plane = || {
-            let mut plane = spare::take(n);
-            plane[n - width..].fill(0.0);
-            plane
-        };
-        SeparableHessian { width, height, smooth: plane(), first: plane(), second: plane() }
-    }
-
-    /// Runs the horizontal pass of `kernels` over `image` (row-major, `width × height`).
-    pub fn prepare(&mut self, image: &[f32], kernels: &ScaleKernels, execution: Execution) {
-        let w = self.width;
-        assert_eq!(image.len(), w * self.height, "image and buffers disagree in size");
-        let padded_len = w + 2 * kernels.radius;
-        let row_job = |padded: &mut Vec<f32>, (((s, f), d), row): (MutRows3<'_>, &[f32])| {
-            filter_row(row, kernels, padded, s, f, d)
-        };
-        match execution {
-            Execution::Serial => {
-                let mut padded = vec![0.0; padded_len];
-                self.smooth
-                    .chunks_mut(w)
-                    .zip(self.first.chunks_mut(w))
-                    .zip(self.second.chunks_mut(w))
-                    .zip(image.chunks(w))
-                    .for_each(|item| row_job(&mut padded, item));
-            }
-            Execution::Parallel => self
-                .smooth
-                .par_chunks_mut(w)
-                .zip(self.first.par_chunks_mut(w))
-                .zip(self.second.par_chunks_mut(w))
-                .zip(image.par_chunks(w))
-                .with_min_len(ROWS_PER_TASK)
-                .for_each_init(|| vec![0.0; padded_len], row_job),
+        let slots = (2 * kernels.radius + 1).min(height);
+        RowWindow {
+            width,
+            height,
+            kernels,
+            slots,
+            held: vec![None; slots],
+            planes: std::array::from_fn(|_| vec![0.0; (slots + 1) * width]),
+            padded: vec![0.0; width + 2 * kernels.radius],
+            out: std::array::from_fn(|_| vec![0.0; width]),
+            rows: Vec::with_capacity(kernels.radius + 1),
         }
     }
 
-    /// The vertical pass for output row `y`, after [`Self::prepare`] with the same `kernels`
-    /// (in the widest vectors the CPU has, see the module doc).
+    /// The Hessian of row `y` of `image` (see the module doc for the layout).
     #[inline(always)]
-    pub fn row<'s>(&self, kernels: &ScaleKernels, y: usize, scratch: &'s mut RowScratch) -> HessianRow<'s> {
-        let (w, h) = (self.width, self.height);
-        let RowScratch { xx, xy, yy, rows } = scratch;
-        let (xx, xy, yy) = (&mut xx[..w], &mut xy[..w], &mut yy[..w]);
-        let start = |offset: isize| source_index(y as isize + offset, h, kernels.border).unwrap_or(h) * w;
-        rows.clear();
-        rows.extend((0..=kernels.radius as isize).map(|j| (start(j), start(-j))));
-        let planes = [&self.smooth[..], &self.first[..], &self.second[..]];
+    fn row(&mut self, image: &[f32], y: usize) -> HessianRow<'_> {
+        self.rows.clear();
+        for j in 0..=self.kernels.radius as isize {
+            let (down, up) = (self.offset(image, y as isize + j), self.offset(image, y as isize - j));
+            self.rows.push((down, up));
+        }
+        let [smooth, first, second] = &self.planes;
+        let [xx, xy, yy] = &mut self.out;
+        let (planes, kernels, rows) = ([&smooth[..], &first[..], &second[..]], self.kernels, &self.rows[..]);
         dispatch_simd(VerticalRow { planes, kernels, rows, out: [&mut xx[..], &mut xy[..], &mut yy[..]] });
         HessianRow { xx, xy, yy }
+    }
+
+    /// The offset in `planes` of the horizontal-pass row at position `i` of the row axis, after
+    /// filtering the image row it maps to if its slot does not hold it yet.
+    fn offset(&mut self, image: &[f32], i: isize) -> usize {
+        let w = self.width;
+        let Some(s) = source_index(i, self.height, self.kernels.border) else {
+            return self.slots * w;
+        };
+        let slot = s % self.slots;
+        if self.held[slot] != Some(s) {
+            let at = slot * w..(slot + 1) * w;
+            let [smooth, first, second] = &mut self.planes;
+            let out = [&mut smooth[at.clone()], &mut first[at.clone()], &mut second[at]];
+            filter_row(&image[s * w..(s + 1) * w], self.kernels, &mut self.padded, out);
+            self.held[slot] = Some(s);
+        }
+        slot * w
     }
 }
 
 /// Filters one row with the three kernels of `kernels` at once (the horizontal pass): pads it by
 /// the border rule into `padded`, then runs [`HorizontalRow`].
-fn filter_row(
-    row: &[f32],
-    kernels: &ScaleKernels,
-    padded: &mut [f32],
-    smooth: &mut [f32],
-    first: &mut [f32],
-    second: &mut [f32],
-) {
+fn filter_row(row: &[f32], kernels: &ScaleKernels, padded: &mut [f32], out: [&mut [f32]; 3]) {
     let (w, r) = (row.len(), kernels.radius);
     padded[r..r + w].copy_from_slice(row);
     for i in (0..r).chain(r + w..w + 2 * r) {
@@ -287,7 +292,7 @@ fn filter_row(
             None => 0.0,
         };
     }
-    dispatch_simd(HorizontalRow { padded, kernels, out: [&mut smooth[..w], &mut first[..w], &mut second[..w]] });
+    dispatch_simd(HorizontalRow { padded, kernels, out });
 }
 
 /// `S::F32_LANES` values of `slice` from `at` as one vector (any alignment).
@@ -544,6 +549,24 @@ mod tests {
         let image = pseudo_random_image(300, 260, 7);
         for kernels in [ScaleKernels::kroon(0.55), ScaleKernels::zero_sum(3.0)] {
             assert_eq!(hessian(&image, &kernels, Execution::Serial), hessian(&image, &kernels, Execution::Parallel));
+        }
+    }
+
+    #[test]
+    fn the_ring_gives_every_row_whatever_order_the_rows_are_asked_in() {
+        // Rows out of order evict and refilter slots (as a rayon job starting mid-image does);
+        // each must still equal the in-order result. 30 rows: the σ = 2 ring (17 slots) wraps.
+        let image = pseudo_random_image(23, 30, 5);
+        for kernels in [ScaleKernels::kroon(2.0), ScaleKernels::zero_sum(2.0)] {
+            let in_order = hessian(&image, &kernels, Execution::Serial);
+            let mut window = RowWindow::new(23, 30, &kernels);
+            for y in [29, 0, 15, 14, 3, 28, 16, 1, 29, 7, 22] {
+                let row = window.row(image.as_raw(), y);
+                let want = |plane: &GrayF32| plane.as_raw()[y * 23..(y + 1) * 23].to_vec();
+                assert_eq!(row.xx, want(&in_order.xx), "row {y} xx {:?}", kernels.border);
+                assert_eq!(row.xy, want(&in_order.xy), "row {y} xy {:?}", kernels.border);
+                assert_eq!(row.yy, want(&in_order.yy), "row {y} yy {:?}", kernels.border);
+            }
         }
     }
 

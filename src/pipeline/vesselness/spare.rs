@@ -1,6 +1,8 @@
 //! Per-thread spare `f32` buffers, so that consecutive analyses on one thread (the service's
-//! workers) reuse the working planes of the Frangi filter instead of allocating and zeroing
-//! them each time: ≈ 4 MB per 384×512 request, whose clearing was a tenth of its instructions.
+//! workers) reuse the working planes of the Frangi filter (the cached factors of
+//! [`StructureConstant::Auto`](super::StructureConstant::Auto), 1.5 MB per 384×512 `default`
+//! request) instead of allocating and zeroing them each time; the clearing, when the three
+//! horizontal-pass planes still came from here too, was a tenth of a request's instructions.
 //!
 //! A buffer from [`take`] has unspecified contents — whatever the last user left — so only
 //! buffers that are overwritten in full before they are read may come from here.
@@ -9,8 +11,9 @@ use std::cell::RefCell;
 
 /// Most spare buffers kept per thread.
 const MAX_SPARES: usize = 8;
-/// The largest buffer kept, in floats (4 MiB: the planes of a 1024 × 1024 analysis); larger ones
-/// (full-size `paper` analyses of big photos) are freed, so that idle threads hold ≤ 32 MiB.
+/// The largest buffer kept, in floats (4 MiB: a plane of a 1024 × 1024 analysis); larger ones
+/// (an automatic c on a big photo analysed at full size) are freed, so that idle threads hold
+/// ≤ 32 MiB.
 const MAX_SPARE_LEN: usize = 1 << 20;
 
 thread_local! {
