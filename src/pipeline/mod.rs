@@ -422,18 +422,24 @@ fn analyze_in_frame(
     let analysed = downscaled.as_ref().unwrap_or(photo);
     let (aw, ah) = analysed.dimensions();
     check_accumulator_size(aw, ah, &options.hough, options.line_search)?;
+    // Under `StageCapture::Discard` each plane is dropped once the next stage has read it, so that
+    // a large photo's peak is the Frangi stage's (photo, grey, vesselness), not every plane at once.
+    let keep = control.capture == StageCapture::Keep;
     let gray = gray::rgb_to_gray(analysed);
     let vesselness = vesselness::frangi(&gray, &options.frangi);
+    let gray = keep.then_some(gray);
     timings.vesselness = t.elapsed();
     check()?;
 
     let t = Instant::now();
     let level = threshold::threshold_level(&vesselness, options.threshold);
     let mask = threshold::binarize(&vesselness, level);
+    let vesselness = keep.then_some(vesselness);
     timings.threshold = t.elapsed();
 
     let t = Instant::now();
     let filtered = components::remove_small_components(&mask, &options.size_filter);
+    let mask = keep.then_some(mask);
     timings.size_filter = t.elapsed();
     check()?;
 
@@ -476,11 +482,11 @@ fn analyze_in_frame(
     };
     timings.overlay = t.elapsed();
 
-    let stages = match control.capture {
-        StageCapture::Keep => {
+    let stages = match (gray, vesselness, mask) {
+        (Some(gray), Some(vesselness), Some(mask)) => {
             Some(Box::new(Stages { gray, vesselness, threshold_level: level, mask, filtered, accumulator, segments }))
         }
-        StageCapture::Discard => None,
+        _ => None,
     };
     Ok(Analysis { branches, width, height, analysed_width: aw, analysed_height: ah, timings, overlay, stages })
 }
@@ -559,6 +565,26 @@ mod tests {
         assert!(check_accumulator_size(4000, 3000, &Options::paper().hough, LineSearch::Progressive).is_ok());
         assert!(check_accumulator_size(4000, 3000, &fine, LineSearch::Progressive).is_err());
         assert!(check_accumulator_size(4000, 3000, &fine, LineSearch::Peaks).is_ok());
+    }
+
+    #[test]
+    fn kept_stages_do_not_change_the_result() {
+        // A dark diagonal bar on a light ground: something for every stage to find.
+        let photo = RgbImage::from_fn(120, 90, |x, y| {
+            let d = (x as i32 - y as i32 - 15).abs();
+            if d < 3 { image::Rgb([60, 90, 40]) } else { image::Rgb([210, 205, 200]) }
+        });
+        let run = |capture| analyze_with(&photo, &Options::paper(), &Control { cancel: None, capture }).unwrap();
+        let (kept, discarded) = (run(StageCapture::Keep), run(StageCapture::Discard));
+        assert!(discarded.stages.is_none());
+        let stages = kept.stages.expect("kept");
+        assert_eq!(
+            [stages.gray.dimensions(), stages.vesselness.dimensions(), stages.mask.dimensions()],
+            [(120, 90); 3]
+        );
+        assert!(stages.filtered.pixels().any(|p| p[0] > 0), "the bar survives the size filter");
+        assert!(!discarded.branches.is_empty());
+        assert_eq!(kept.branches, discarded.branches);
     }
 
     #[test]
