@@ -55,15 +55,16 @@ spec:
             failureThreshold: 2
           # Two workers. Peak RSS grows with the upload's pixels under preset=paper, which analyses at
           # full size: two 40 MP (PLANTBRANCH_MAX_PIXELS) paper requests at once took the server to
-          # 1.87-1.94 GB VmHWM (README, Deployment); 12 MP uploads under bench/load.sh stay near 220 MB.
-          # Lower PLANTBRANCH_MAX_PIXELS with the limit (about 23 MB a megapixel a worker).
+          # 913 MB VmHWM, 965 MB after three more (README, Deployment); 12 MP uploads under
+          # bench/load.sh stay near 220 MB. Lower PLANTBRANCH_MAX_PIXELS with the limit (about
+          # 11.5 MB a megapixel a worker).
           resources:
             requests:
               cpu: "2"
               memory: 512Mi
             limits:
               cpu: "2"
-              memory: 2560Mi
+              memory: 1536Mi
           securityContext:
             allowPrivilegeEscalation: false
             readOnlyRootFilesystem: true
