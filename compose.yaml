@@ -10,9 +10,10 @@ services:
       PLANTBRANCH_QUEUE: "4"
       PLANTBRANCH_TIMEOUT_MS: "30000"
       PLANTBRANCH_BODY_TIMEOUT_MS: "60000"
+      PLANTBRANCH_HEADER_TIMEOUT_MS: "10000"
       PLANTBRANCH_LOG_FORMAT: json
     read_only: true
     cap_drop: [ALL]
     security_opt: ["no-new-privileges:true"]
-    stop_grace_period: 95s
+    stop_grace_period: 105s
     restart: unless-stopped

@@ -13,6 +13,8 @@ data:
   PLANTBRANCH_ADMISSION_WAIT_MS: "50"
   PLANTBRANCH_TIMEOUT_MS: "30000"
   PLANTBRANCH_BODY_TIMEOUT_MS: "60000"
+  # Request headers within this (also how long a kept-alive connection may stay idle).
+  PLANTBRANCH_HEADER_TIMEOUT_MS: "10000"
   PLANTBRANCH_LOG_FORMAT: "json"
   # Comma-separated exact origins (https://dash.example.org) or "*"; empty: no CORS headers.
   PLANTBRANCH_CORS_ORIGINS: ""

@@ -17,9 +17,10 @@ spec:
       labels:
         app.kubernetes.io/name: plantbranch
     spec:
-      # Longer than PLANTBRANCH_BODY_TIMEOUT_MS (60 s) + PLANTBRANCH_TIMEOUT_MS (30 s), so an upload
-      # accepted before SIGTERM is read and analysed before the pod is killed.
-      terminationGracePeriodSeconds: 95
+      # Longer than PLANTBRANCH_HEADER_TIMEOUT_MS (10 s) + PLANTBRANCH_BODY_TIMEOUT_MS (60 s) +
+      # PLANTBRANCH_TIMEOUT_MS (30 s), so a request begun before SIGTERM is read and analysed
+      # before the pod is killed.
+      terminationGracePeriodSeconds: 105
       automountServiceAccountToken: false
       securityContext:
         runAsNonRoot: true

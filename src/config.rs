@@ -46,6 +46,13 @@ pub struct ServeArgs {
     #[arg(long, env = "PLANTBRANCH_BODY_TIMEOUT_MS", default_value_t = 60_000,
           value_parser = clap::value_parser!(u64).range(1..))]
     pub body_timeout_ms: u64,
+    /// Longest a connection may take to send a request's headers, milliseconds, counted from the
+    /// moment the server waits for them (so an idle keep-alive connection is closed after it too):
+    /// a client trickling its headers holds a connection no longer than this. Headers are well under
+    /// a kilobyte: milliseconds even on a slow field uplink.
+    #[arg(long, env = "PLANTBRANCH_HEADER_TIMEOUT_MS", default_value_t = 10_000,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub header_timeout_ms: u64,
     /// Log line format: `text` for people, `json` for log collectors. Filter with `RUST_LOG`.
     #[arg(long, env = "PLANTBRANCH_LOG_FORMAT", value_enum, default_value_t = LogFormat::Text)]
     pub log_format: LogFormat,
@@ -192,6 +199,8 @@ pub struct LimitsConfig {
     pub timeout: Duration,
     /// Longest the request body's upload may take.
     pub body_timeout: Duration,
+    /// Longest a connection may take to send a request's headers (and stay idle between requests).
+    pub header_timeout: Duration,
 }
 
 /// The CPU pool and its admission queue.
@@ -227,6 +236,7 @@ impl From<ServeArgs> for Config {
                 max_pixels: args.max_pixels,
                 timeout: Duration::from_millis(args.timeout_ms),
                 body_timeout: Duration::from_millis(args.body_timeout_ms),
+                header_timeout: Duration::from_millis(args.header_timeout_ms),
             },
             pool: PoolConfig { workers, queue, admission_wait: Duration::from_millis(args.admission_wait_ms) },
             log: LogConfig { format: args.log_format },
@@ -248,6 +258,7 @@ impl Default for Config {
             admission_wait_ms: 50,
             timeout_ms: 30_000,
             body_timeout_ms: 60_000,
+            header_timeout_ms: 10_000,
             log_format: LogFormat::Text,
             cors_origins: CorsOrigins::Disabled,
             api_keys: ApiKeys::default(),
@@ -280,6 +291,7 @@ mod tests {
         assert_eq!(default.limits.max_pixels, 40_000_000);
         assert_eq!(default.limits.timeout, Duration::from_secs(30));
         assert_eq!(default.limits.body_timeout, Duration::from_secs(60));
+        assert_eq!(default.limits.header_timeout, Duration::from_secs(10));
         assert_eq!(default.pool.queue, 2 * default.pool.workers);
         assert_eq!(default.pool.admission_wait, Duration::from_millis(50));
     }
@@ -300,6 +312,8 @@ mod tests {
             "5",
             "--body-timeout-ms",
             "250",
+            "--header-timeout-ms",
+            "300",
             "--log-format",
             "json",
         ]);
@@ -307,9 +321,11 @@ mod tests {
         assert_eq!(c.pool, PoolConfig { workers: 3, queue: 0, admission_wait: Duration::ZERO });
         assert_eq!(c.limits.timeout, Duration::from_millis(5));
         assert_eq!(c.limits.body_timeout, Duration::from_millis(250));
+        assert_eq!(c.limits.header_timeout, Duration::from_millis(300));
         assert_eq!(c.log.format, LogFormat::Json);
         assert!(Probe::try_parse_from(["plantbranch", "--workers", "0"]).is_err());
         assert!(Probe::try_parse_from(["plantbranch", "--body-timeout-ms", "0"]).is_err());
+        assert!(Probe::try_parse_from(["plantbranch", "--header-timeout-ms", "0"]).is_err());
         assert!(Probe::try_parse_from(["plantbranch", "--admission-wait-ms", "60001"]).is_err());
     }
 

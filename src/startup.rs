@@ -4,12 +4,27 @@
 //!
 //! Shutdown is graceful: readiness flips to 503 at once, no new connections are accepted,
 //! in-flight requests finish, then `run` returns.
+//!
+//! Connections are served by hyper's HTTP/1 server directly rather than through `axum::serve`,
+//! which gives hyper no timer, so hyper's header read timeout was not in force: a client
+//! trickling its request headers (slowloris) held its connection and task for as long as it
+//! liked. Here every connection has [`crate::config::LimitsConfig::header_timeout`] to send each
+//! request's headers (the wait for the next request on a kept-alive connection included).
 
 use std::future::Future;
 use std::net::SocketAddr;
+use std::pin::pin;
 use std::time::Duration;
 
+use axum::Router;
+use axum::body::Body;
+use axum::serve::Listener;
+use hyper::body::Incoming;
+use hyper_util::rt::{TokioIo, TokioTimer};
+use hyper_util::service::TowerToHyperService;
 use tokio::net::TcpListener;
+use tokio::sync::watch;
+use tower::ServiceExt;
 
 use crate::config::Config;
 use crate::http::{self, state::AppState};
@@ -75,6 +90,7 @@ pub async fn run(
         max_pixels = config.limits.max_pixels,
         timeout_ms = config.limits.timeout.as_millis() as u64,
         body_timeout_ms = config.limits.body_timeout.as_millis() as u64,
+        header_timeout_ms = config.limits.header_timeout.as_millis() as u64,
         api_keys = if config.api_keys.is_enabled() { "required" } else { "off" },
         cors = ?config.cors,
         "listening"
@@ -90,16 +106,71 @@ pub async fn run(
         }
     });
     let draining = state.clone();
-    let result = axum::serve(listener, http::app(state))
-        .with_graceful_shutdown(async move {
-            shutdown.await;
-            draining.start_draining();
-            tracing::info!("shutting down: finishing in-flight requests");
-        })
-        .await;
+    let header_timeout = config.limits.header_timeout;
+    serve_connections(listener, http::app(state), header_timeout, async move {
+        shutdown.await;
+        draining.start_draining();
+        tracing::info!("shutting down: finishing in-flight requests");
+    })
+    .await;
     upkeep.abort();
     tracing::info!("stopped");
-    result
+    Ok(())
+}
+
+/// Accepts connections on `listener` and serves `app` on each (HTTP/1.1, keep-alive, each
+/// request's headers within `header_timeout`) until `shutdown` completes; then stops accepting,
+/// lets every connection finish the request it is in, and returns once all have closed. Accept
+/// errors are handled as `axum::serve` does (its `Listener` impl: retried, after a pause when
+/// the process is out of file descriptors).
+async fn serve_connections(
+    mut listener: TcpListener,
+    app: Router,
+    header_timeout: Duration,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+) {
+    // Dropping `stop_rx` tells every connection to shut down; `closed_tx.closed()` completes when
+    // the last connection has dropped its receiver.
+    let (stop_tx, stop_rx) = watch::channel(());
+    tokio::spawn(async move {
+        shutdown.await;
+        drop(stop_rx);
+    });
+    let (closed_tx, closed_rx) = watch::channel(());
+    loop {
+        let (stream, remote) = tokio::select! {
+            accepted = Listener::accept(&mut listener) => accepted,
+            () = stop_tx.closed() => break,
+        };
+        let service =
+            TowerToHyperService::new(app.clone().map_request(|req: hyper::Request<Incoming>| req.map(Body::new)));
+        let (stop_tx, closed_rx) = (stop_tx.clone(), closed_rx.clone());
+        tokio::spawn(async move {
+            let mut builder = hyper::server::conn::http1::Builder::new();
+            builder.timer(TokioTimer::new()).header_read_timeout(header_timeout);
+            let mut connection = pin!(builder.serve_connection(TokioIo::new(stream), service));
+            let mut stop = pin!(stop_tx.closed());
+            let mut stopping = false;
+            loop {
+                tokio::select! {
+                    result = connection.as_mut() => {
+                        if let Err(e) = result {
+                            tracing::debug!(%remote, error = %e, "connection ended with an error");
+                        }
+                        break;
+                    }
+                    () = &mut stop, if !stopping => {
+                        stopping = true;
+                        connection.as_mut().graceful_shutdown();
+                    }
+                }
+            }
+            drop(closed_rx);
+        });
+    }
+    drop(closed_rx);
+    drop(listener);
+    closed_tx.closed().await;
 }
 
 /// Completes on SIGTERM (Kubernetes, `docker stop`) or SIGINT (Ctrl-C).

@@ -39,6 +39,28 @@ async fn raw_exchange(app: &TestApp, head: String, body: Vec<u8>) -> String {
     String::from_utf8_lossy(&answer).into_owned()
 }
 
+/// Reads one response with a `content-length` from a kept-alive connection; its text.
+async fn read_one_response(stream: &mut TcpStream) -> String {
+    let mut data = Vec::new();
+    let mut chunk = [0u8; 1024];
+    loop {
+        let text = String::from_utf8_lossy(&data).into_owned();
+        if let Some(end) = text.find("\r\n\r\n") {
+            let length = text[..end]
+                .lines()
+                .find_map(|l| l.to_ascii_lowercase().strip_prefix("content-length:").map(|v| v.trim().to_owned()))
+                .and_then(|v| v.parse::<usize>().ok())
+                .expect("a content-length");
+            if data.len() >= end + 4 + length {
+                return text;
+            }
+        }
+        let n = stream.read(&mut chunk).await.expect("the connection stays open");
+        assert!(n > 0, "closed mid-response: {}", String::from_utf8_lossy(&data));
+        data.extend_from_slice(&chunk[..n]);
+    }
+}
+
 /// Asserts the service answers its probes and analyses a photo normally.
 async fn assert_healthy(app: &TestApp) {
     assert_eq!(app.client.get(app.url("/healthz")).send().await.unwrap().status(), 200);
@@ -113,6 +135,44 @@ async fn a_trickled_body_gets_408_and_gives_its_slot_back() {
     let answer = String::from_utf8_lossy(&answer);
     assert!(answer.starts_with("HTTP/1.1 408"), "{answer}");
     assert_eq!(app.metric("plantbranch_rejected_total{reason=\"body_timeout\"}").await, 2.0);
+    assert_healthy(&app).await;
+}
+
+#[tokio::test]
+async fn trickled_headers_and_idle_connections_are_closed_after_the_header_timeout() {
+    let app = spawn_app_with(|c| c.limits.header_timeout = Duration::from_millis(400)).await;
+    // Slowloris: a request line, then one more header line every 100 ms, never the blank line.
+    let (mut reader, mut writer) = connect(&app).await.into_split();
+    writer.write_all(b"GET /healthz HTTP/1.1\r\nHost: localhost\r\n").await.unwrap();
+    let started = Instant::now();
+    let drip = tokio::spawn(async move {
+        for i in 0..600 {
+            if writer.write_all(format!("X-Drip-{i}: 1\r\n").as_bytes()).await.is_err() {
+                break;
+            }
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+    });
+    let mut answer = Vec::new();
+    // The drip would last a minute; the server must close the connection long before.
+    let read = tokio::time::timeout(Duration::from_secs(20), reader.read_to_end(&mut answer)).await;
+    drip.abort();
+    assert!(read.is_ok(), "the connection stayed open for 20 s of trickled headers");
+    let held = started.elapsed();
+    assert!(held >= Duration::from_millis(300), "closed after {held:?}, before the timeout");
+    assert!(!String::from_utf8_lossy(&answer).contains("200 OK"), "{}", String::from_utf8_lossy(&answer));
+
+    // A kept-alive connection is served while it is busy, and closed once idle for the timeout.
+    let mut stream = connect(&app).await;
+    for _ in 0..3 {
+        stream.write_all(b"GET /healthz HTTP/1.1\r\nHost: localhost\r\n\r\n").await.unwrap();
+        let answer = read_one_response(&mut stream).await;
+        assert!(answer.starts_with("HTTP/1.1 200"), "{answer}");
+        tokio::time::sleep(Duration::from_millis(150)).await;
+    }
+    let mut rest = Vec::new();
+    let idle = tokio::time::timeout(Duration::from_secs(20), stream.read_to_end(&mut rest)).await;
+    assert!(idle.is_ok(), "an idle connection stayed open for 20 s");
     assert_healthy(&app).await;
 }
 

@@ -33,7 +33,8 @@ use crate::pipeline::definitions::GrayF32;
 /// not already inside a rayon pool).
 pub const PARALLEL_MIN_PIXELS: usize = 256 * 256;
 
-/// Minimum number of consecutive rows one rayon task processes.
+/// Rows per band of the parallel row loops: the unit rayon's adaptive splitting hands out (a job
+/// streams its bands in order through one ring of rows, see `for_each_row`).
 pub const ROWS_PER_TASK: usize = 16;
 
 /// Whether the row loops run on the current thread or on rayon's pool.
