@@ -173,6 +173,17 @@ async fn trickled_headers_and_idle_connections_are_closed_after_the_header_timeo
     let mut rest = Vec::new();
     let idle = tokio::time::timeout(Duration::from_secs(20), stream.read_to_end(&mut rest)).await;
     assert!(idle.is_ok(), "an idle connection stayed open for 20 s");
+
+    // The timeout is for the headers only: a body that pauses longer is still read and analysed.
+    let png = fixture("setaria_small_plant_rgb.png");
+    let mut stream = connect(&app).await;
+    stream.write_all(raw_head("image/png", png.len()).as_bytes()).await.unwrap();
+    let (first, second) = png.split_at(png.len() / 2);
+    stream.write_all(first).await.unwrap();
+    tokio::time::sleep(Duration::from_millis(900)).await;
+    stream.write_all(second).await.unwrap();
+    let answer = read_one_response(&mut stream).await;
+    assert!(answer.starts_with("HTTP/1.1 200"), "{answer}");
     assert_healthy(&app).await;
 }
 
