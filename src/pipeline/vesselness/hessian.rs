@@ -132,21 +132,20 @@ pub(super) fn for_each_row<const N: usize, F>(
     let height = image.len() / width;
     assert_eq!(image.len(), width * height, "the image is not a whole number of rows");
     assert!(outs.iter().all(|p| p.len() == image.len()), "every output plane is the size of the image");
-    let band_rows = ROWS_PER_TASK;
     let job = |window: &mut RowWindow<'_>, (band, planes): (usize, [&mut [f32]; N])| {
         dispatch(
             #[inline(always)]
             || {
                 let mut rows = planes.map(|plane| plane.chunks_mut(width));
-                for y in band * band_rows..((band + 1) * band_rows).min(height) {
+                for y in band * ROWS_PER_TASK..((band + 1) * ROWS_PER_TASK).min(height) {
                     let out = rows.each_mut().map(|rows| rows.next().expect("one output row per image row"));
                     visit(window.row(image, y), out);
                 }
             },
         )
     };
-    let mut chunks = outs.map(|plane| plane.chunks_mut(band_rows * width));
-    let bands: Vec<[&mut [f32]; N]> = (0..height.div_ceil(band_rows))
+    let mut chunks = outs.map(|plane| plane.chunks_mut(ROWS_PER_TASK * width));
+    let bands: Vec<[&mut [f32]; N]> = (0..height.div_ceil(ROWS_PER_TASK))
         .map(|_| chunks.each_mut().map(|chunks| chunks.next().expect("one chunk per band")))
         .collect();
     match execution {
