@@ -25,11 +25,13 @@ pub const PARALLEL_MIN_SOURCE_PIXELS: u64 = 1 << 22;
 const WEIGHT_BITS: u32 = 12;
 const WEIGHT_ONE: u64 = 1 << WEIGHT_BITS;
 
-/// The source taps of each output index along one axis: output `i` is
-/// `Σ weights[offsets[i]..offsets[i + 1]][k] · src[first[i] + k]`, weights summing to 2¹².
+/// The source taps of each output index along one axis, padded with zero weights to one count
+/// `len` for all outputs, so that the horizontal pass runs a fixed number of taps (a constant of
+/// the compiled loop, [`horizontal`]): output `i` is `Σₖ weights[i·len + k] · src[first[i] + k]`,
+/// weights summing to 2¹².
 struct Taps {
     first: Vec<u32>,
-    offsets: Vec<u32>,
+    len: usize,
     weights: Vec<u32>,
 }
 
@@ -37,31 +39,86 @@ impl Taps {
     /// Area-average taps from `src_len` source pixels to `dst_len` output pixels.
     fn new(src_len: u32, dst_len: u32) -> Taps {
         let (n, m) = (u64::from(src_len), u64::from(dst_len));
-        let mut first = Vec::with_capacity(dst_len as usize);
-        let mut offsets = Vec::with_capacity(dst_len as usize + 1);
-        let mut weights = Vec::new();
-        offsets.push(0);
         // In units of 1/(src_len·dst_len) of the image: output i covers [i·n, (i+1)·n),
         // source j covers [j·m, (j+1)·m).
-        for i in 0..m {
+        let window = |i: u64| ((i * n) / m, ((i + 1) * n).div_ceil(m).min(n));
+        let len = (0..m).map(window).map(|(j0, j1)| j1 - j0).max().unwrap_or(1) as usize;
+        let mut first = Vec::with_capacity(dst_len as usize);
+        let mut weights = vec![0; dst_len as usize * len];
+        for (i, row) in (0..m).zip(weights.chunks_exact_mut(len)) {
+            let (j0, j1) = window(i);
+            // Every window fits the source (its own taps do), so a window at the end starts
+            // earlier and its leading weights stay 0.
+            let start = j0.min(n - len as u64);
+            first.push(start as u32);
             let (a, b) = (i * n, (i + 1) * n);
-            let (j0, j1) = (a / m, b.div_ceil(m).min(n));
-            first.push(j0 as u32);
             // Cumulative rounding keeps every weight ≥ 0 and the sum exactly WEIGHT_ONE.
             let cum = |p: u64| ((p - a) * WEIGHT_ONE + n / 2) / n;
             for j in j0..j1 {
                 let lo = (j * m).max(a);
                 let hi = ((j + 1) * m).min(b);
-                weights.push((cum(hi) - cum(lo)) as u32);
+                row[(j - start) as usize] = (cum(hi) - cum(lo)) as u32;
             }
-            offsets.push(weights.len() as u32);
         }
-        Taps { first, offsets, weights }
+        Taps { first, len, weights }
     }
 
     fn get(&self, i: usize) -> (usize, &[u32]) {
-        (self.first[i] as usize, &self.weights[self.offsets[i] as usize..self.offsets[i + 1] as usize])
+        (self.first[i] as usize, &self.weights[i * self.len..(i + 1) * self.len])
     }
+}
+
+/// The rounding constant and the shift back from the two axes' fixed point.
+const ROUND: u32 = 1 << (2 * WEIGHT_BITS - 1);
+const SHIFT: u32 = 2 * WEIGHT_BITS;
+
+/// The horizontal pass over one vertically accumulated row (`acc`, interleaved RGB) with `T`
+/// taps an output pixel: the trip count a constant, so the taps unroll into straight-line
+/// multiply-adds.
+#[inline(always)]
+fn horizontal<const T: usize>(acc: &[u32], xs: &Taps, out_row: &mut [u8]) {
+    for ((out_px, &x0), w) in out_row.chunks_exact_mut(3).zip(&xs.first).zip(xs.weights.chunks_exact(T)) {
+        let w: &[u32; T] = w.try_into().expect("chunks of T");
+        let a = &acc[x0 as usize * 3..][..3 * T];
+        let mut sum = [ROUND; 3];
+        for (px, &weight) in a.chunks_exact(3).zip(w) {
+            sum[0] += weight * px[0];
+            sum[1] += weight * px[1];
+            sum[2] += weight * px[2];
+        }
+        for (o, s) in out_px.iter_mut().zip(sum) {
+            *o = (s >> SHIFT) as u8;
+        }
+    }
+}
+
+/// [`horizontal`] for any tap count (windows wider than 16 source pixels: reductions beyond 15×).
+fn horizontal_any(acc: &[u32], xs: &Taps, out_row: &mut [u8]) {
+    for (x, out_px) in out_row.chunks_exact_mut(3).enumerate() {
+        let (x0, w) = xs.get(x);
+        let mut sum = [ROUND; 3];
+        for (px, &weight) in acc[x0 * 3..][..3 * w.len()].chunks_exact(3).zip(w) {
+            sum[0] += weight * px[0];
+            sum[1] += weight * px[1];
+            sum[2] += weight * px[2];
+        }
+        for (o, s) in out_px.iter_mut().zip(sum) {
+            *o = (s >> SHIFT) as u8;
+        }
+    }
+}
+
+/// The horizontal pass for `xs`'s tap count.
+fn horizontal_pass(len: usize) -> fn(&[u32], &Taps, &mut [u8]) {
+    macro_rules! fixed {
+        ($($t:literal)+) => {
+            match len {
+                $($t => horizontal::<$t>,)+
+                _ => horizontal_any,
+            }
+        };
+    }
+    fixed!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
 }
 
 /// `photo` resampled to `width × height` by area averaging (meant for downscaling; upscaling works
@@ -80,6 +137,7 @@ pub fn downscale_area(photo: &RgbImage, width: u32, height: u32) -> RgbImage {
     }
     let xs = Taps::new(w, width);
     let ys = Taps::new(h, height);
+    let horizontal = horizontal_pass(xs.len);
     let src = photo.as_raw();
     let src_stride = w as usize * 3;
     let dst_stride = width as usize * 3;
@@ -90,28 +148,21 @@ pub fn downscale_area(photo: &RgbImage, width: u32, height: u32) -> RgbImage {
             #[inline(always)]
             || {
                 let (y0, wy) = ys.get(y);
-                acc.fill(0);
-                for (k, &weight) in wy.iter().enumerate() {
-                    let row = &src[(y0 + k) * src_stride..(y0 + k + 1) * src_stride];
-                    for (a, &p) in acc.iter_mut().zip(row) {
+                let row = |k: usize| &src[(y0 + k) * src_stride..(y0 + k + 1) * src_stride];
+                let mut taps = wy.iter().enumerate().filter(|&(_, &weight)| weight != 0);
+                // The first tap writes the accumulator, the others add to it.
+                let (k, &weight) = taps.next().expect("the weights sum to 2^12");
+                for (a, &p) in acc.iter_mut().zip(row(k)) {
+                    *a = weight * u32::from(p);
+                }
+                for (k, &weight) in taps {
+                    for (a, &p) in acc.iter_mut().zip(row(k)) {
                         *a += weight * u32::from(p);
                     }
                 }
-                for (x, out_px) in out_row.chunks_exact_mut(3).enumerate() {
-                    let (x0, wx) = xs.get(x);
-                    let mut sum = [1u32 << (2 * WEIGHT_BITS - 1); 3];
-                    for (k, &weight) in wx.iter().enumerate() {
-                        let a = &acc[(x0 + k) * 3..(x0 + k) * 3 + 3];
-                        sum[0] += weight * a[0];
-                        sum[1] += weight * a[1];
-                        sum[2] += weight * a[2];
-                    }
-                    for (o, s) in out_px.iter_mut().zip(sum) {
-                        *o = (s >> (2 * WEIGHT_BITS)) as u8;
-                    }
-                }
             },
-        )
+        );
+        horizontal(acc, &xs, out_row);
     };
     if rayon::current_thread_index().is_none() && u64::from(w) * u64::from(h) >= PARALLEL_MIN_SOURCE_PIXELS {
         out.par_chunks_mut(dst_stride).enumerate().for_each_init(|| vec![0u32; src_stride], row_job);
@@ -147,8 +198,51 @@ mod tests {
             for i in 0..m as usize {
                 let (first, w) = t.get(i);
                 assert_eq!(w.iter().sum::<u32>(), 1 << WEIGHT_BITS, "{n}→{m} at {i}");
-                assert!(first + w.len() <= n as usize);
+                assert_eq!(w.len(), t.len);
+                assert!(first + t.len <= n as usize);
             }
+        }
+    }
+
+    /// The area average by its definition, pixel by pixel in `u64`: the weight of source pixel `j`
+    /// in output `i` is its share of `[i·n, (i+1)·n)` in cumulatively rounded 2¹² fixed point.
+    fn reference(photo: &RgbImage, width: u32, height: u32) -> RgbImage {
+        let weights = |n: u64, m: u64, i: u64| -> Vec<(u64, u64)> {
+            let (a, b) = (i * n, (i + 1) * n);
+            let cum = |p: u64| ((p - a) * WEIGHT_ONE + n / 2) / n;
+            (a / m..b.div_ceil(m).min(n)).map(|j| (j, cum(((j + 1) * m).min(b)) - cum((j * m).max(a)))).collect()
+        };
+        let (w, h) = photo.dimensions();
+        RgbImage::from_fn(width, height, |x, y| {
+            let mut sum = [u64::from(ROUND); 3];
+            for (sy, wy) in weights(u64::from(h), u64::from(height), u64::from(y)) {
+                for (sx, wx) in weights(u64::from(w), u64::from(width), u64::from(x)) {
+                    let p = photo.get_pixel(sx as u32, sy as u32);
+                    for (s, &v) in sum.iter_mut().zip(&p.0) {
+                        *s += wx * wy * u64::from(v);
+                    }
+                }
+            }
+            Rgb(sum.map(|s| (s >> SHIFT) as u8))
+        })
+    }
+
+    #[test]
+    fn every_tap_count_gives_the_area_average_by_its_definition() {
+        // Noise, so that a tap read from the wrong source pixel shows; factors from 1 to 40, tap
+        // windows of 1 to 41 pixels (the fixed-count passes up to 16, `horizontal_any` above).
+        let mut state = 0x2545_f491_u32;
+        let photo = RgbImage::from_fn(403, 117, |_, _| {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            Rgb([state as u8, (state >> 8) as u8, (state >> 16) as u8])
+        });
+        let sizes = [(403, 116), (402, 117), (201, 58), (134, 39), (100, 50), (57, 17), (31, 9), (10, 3), (1, 1)];
+        let lens: Vec<usize> = sizes.iter().map(|&(width, _)| Taps::new(403, width).len).collect();
+        assert!(lens.contains(&1) && lens.contains(&4) && lens.iter().any(|&len| len > 16), "{lens:?}");
+        for (width, height) in sizes {
+            assert_eq!(downscale_area(&photo, width, height), reference(&photo, width, height), "{width}×{height}");
         }
     }
 
