@@ -10,6 +10,11 @@ use plantbranch::pipeline::decode::{DecodeLimits, decode_image, decode_image_sca
 use plantbranch::pipeline::resize::{downscale_area, fit_within};
 use plantbranch::pipeline::{Control, Options, OverlayMode, analyze, analyze_decoded};
 
+#[path = "common/exif.rs"]
+mod exif;
+
+use exif::with_exif_orientation;
+
 const LIMITS: DecodeLimits = DecodeLimits { max_pixels: 40_000_000 };
 
 /// The fixture photo (400 × 713) upscaled 4× (1600 × 2852) as a quality-90 JPEG: a "large upload".
@@ -20,26 +25,6 @@ fn large_jpeg() -> Vec<u8> {
     let large = imageops::resize(&photo, 4 * w, 4 * h, FilterType::Triangle);
     let mut out = Vec::new();
     large.write_with_encoder(JpegEncoder::new_with_quality(&mut out, 90)).expect("JPEG encoding");
-    out
-}
-
-/// `jpeg` with an APP1 Exif segment carrying `Orientation` = `orientation`, right after SOI.
-fn with_exif_orientation(jpeg: &[u8], orientation: u16) -> Vec<u8> {
-    let mut tiff = b"MM\x00\x2A".to_vec();
-    tiff.extend_from_slice(&8u32.to_be_bytes());
-    tiff.extend_from_slice(&1u16.to_be_bytes());
-    tiff.extend_from_slice(&0x0112u16.to_be_bytes());
-    tiff.extend_from_slice(&3u16.to_be_bytes());
-    tiff.extend_from_slice(&1u32.to_be_bytes());
-    tiff.extend_from_slice(&orientation.to_be_bytes());
-    tiff.extend_from_slice(&[0, 0, 0, 0, 0, 0]);
-    let mut payload = b"Exif\x00\x00".to_vec();
-    payload.extend_from_slice(&tiff);
-    let mut out = jpeg[..2].to_vec();
-    out.extend_from_slice(&[0xFF, 0xE1]);
-    out.extend_from_slice(&((payload.len() + 2) as u16).to_be_bytes());
-    out.extend_from_slice(&payload);
-    out.extend_from_slice(&jpeg[2..]);
     out
 }
 

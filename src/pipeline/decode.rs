@@ -214,25 +214,13 @@ mod tests {
         assert!(matches!(decode_image(&truncated, &LIMITS), Err(PipelineError::Undecodable(_))));
     }
 
-    /// CRC-32 (ISO-HDLC) as PNG chunks use it.
-    fn crc32(bytes: &[u8]) -> u32 {
-        let mut crc = !0u32;
-        for &b in bytes {
-            crc ^= u32::from(b);
-            for _ in 0..8 {
-                crc = if crc & 1 != 0 { (crc >> 1) ^ 0xEDB8_8320 } else { crc >> 1 };
-            }
-        }
-        !crc
-    }
-
     #[test]
     fn header_bomb_is_refused_without_allocating() {
         // A valid PNG whose IHDR (with a correct CRC) declares 100000×100000 pixels.
         let mut png = png_bytes(20, 20);
         png[16..20].copy_from_slice(&100_000u32.to_be_bytes());
         png[20..24].copy_from_slice(&100_000u32.to_be_bytes());
-        let crc = crc32(&png[12..29]);
+        let crc = crc32fast::hash(&png[12..29]);
         png[29..33].copy_from_slice(&crc.to_be_bytes());
         let err = decode_image(&png, &LIMITS).unwrap_err();
         assert!(matches!(err, PipelineError::TooLarge { width: 100_000, height: 100_000, .. }), "{err:?}");

@@ -14,6 +14,8 @@ use plantbranch::startup::Application;
 use serde_json::{Value, json};
 use tokio::sync::oneshot;
 
+pub use crate::exif::with_exif_orientation;
+
 /// A running service.
 pub struct TestApp {
     /// `http://127.0.0.1:PORT`.
@@ -162,47 +164,12 @@ pub fn jpeg_bytes(img: &RgbImage, quality: u8) -> Vec<u8> {
     out
 }
 
-/// `jpeg` with an APP1 Exif segment carrying `Orientation` = `orientation`, right after SOI.
-pub fn with_exif_orientation(jpeg: &[u8], orientation: u16) -> Vec<u8> {
-    assert_eq!(&jpeg[..2], &[0xFF, 0xD8], "a JPEG starts with SOI");
-    let mut tiff = Vec::new();
-    tiff.extend_from_slice(b"MM\x00\x2A"); // big-endian TIFF header
-    tiff.extend_from_slice(&8u32.to_be_bytes()); // offset of IFD0
-    tiff.extend_from_slice(&1u16.to_be_bytes()); // one entry
-    tiff.extend_from_slice(&0x0112u16.to_be_bytes()); // tag: Orientation
-    tiff.extend_from_slice(&3u16.to_be_bytes()); // type: SHORT
-    tiff.extend_from_slice(&1u32.to_be_bytes()); // count
-    tiff.extend_from_slice(&orientation.to_be_bytes());
-    tiff.extend_from_slice(&[0, 0]); // value padding to 4 bytes
-    tiff.extend_from_slice(&0u32.to_be_bytes()); // no next IFD
-    let mut payload = b"Exif\x00\x00".to_vec();
-    payload.extend_from_slice(&tiff);
-    let mut out = jpeg[..2].to_vec();
-    out.extend_from_slice(&[0xFF, 0xE1]);
-    out.extend_from_slice(&((payload.len() + 2) as u16).to_be_bytes());
-    out.extend_from_slice(&payload);
-    out.extend_from_slice(&jpeg[2..]);
-    out
-}
-
-/// CRC-32 (ISO-HDLC) as PNG chunks use it.
-pub fn crc32(bytes: &[u8]) -> u32 {
-    let mut crc = !0u32;
-    for &b in bytes {
-        crc ^= u32::from(b);
-        for _ in 0..8 {
-            crc = if crc & 1 != 0 { (crc >> 1) ^ 0xEDB8_8320 } else { crc >> 1 };
-        }
-    }
-    !crc
-}
-
 /// A valid small PNG whose IHDR (with a correct CRC) declares `w`×`h` pixels.
 pub fn png_declaring(w: u32, h: u32) -> Vec<u8> {
     let mut png = png_bytes(&RgbImage::from_pixel(20, 20, Rgb([10, 20, 30])));
     png[16..20].copy_from_slice(&w.to_be_bytes());
     png[20..24].copy_from_slice(&h.to_be_bytes());
-    let crc = crc32(&png[12..29]);
+    let crc = crc32fast::hash(&png[12..29]);
     png[29..33].copy_from_slice(&crc.to_be_bytes());
     png
 }

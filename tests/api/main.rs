@@ -8,6 +8,8 @@ mod auth;
 mod clients;
 mod cors;
 mod errors;
+#[path = "../common/exif.rs"]
+mod exif;
 mod helpers;
 mod hostile;
 mod memory;
