@@ -74,8 +74,7 @@ const SHIFT: u32 = 2 * WEIGHT_BITS;
 
 /// The horizontal pass over one vertically accumulated row (`acc`, interleaved RGB) with `T`
 /// taps an output pixel: the trip count a constant, so the taps unroll into straight-line
-/// multiply-adds.
-#[inline(always)]
+/// multiply-adds. Called through a function pointer ([`horizontal_pass`]), once a row.
 fn horizontal<const T: usize>(acc: &[u32], xs: &Taps, out_row: &mut [u8]) {
     for ((out_px, &x0), w) in out_row.chunks_exact_mut(3).zip(&xs.first).zip(xs.weights.chunks_exact(T)) {
         let w: &[u32; T] = w.try_into().expect("chunks of T");
