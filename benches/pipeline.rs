@@ -15,7 +15,7 @@ use plantbranch::params;
 use plantbranch::pipeline::decode::{
     DecodeLimits, DecodedImage, decode_image, decode_image_scaled, required_long_side_px,
 };
-use plantbranch::pipeline::{Options, analyze, branches, components, gray, hough, threshold, vesselness};
+use plantbranch::pipeline::{Options, analyze, branches, components, gray, hough, resize, threshold, vesselness};
 use plantbranch::report::{build_report, encode_png};
 
 const SIZES: [(u32, u32); 3] = [(384, 512), (1024, 768), (4000, 3000)];
@@ -61,6 +61,15 @@ fn stages(c: &mut Criterion) {
         }
         let gray_image = gray::rgb_to_gray(&rgb);
         group.bench_function("gray", |b| b.iter(|| gray::rgb_to_gray(black_box(&rgb))));
+        // `default`'s analysis copy and the overlay (both presets), area-downscaled from a larger photo.
+        let default = Options::default_preset();
+        for (stage, side) in
+            [("downscale_analysis", default.max_side_px), ("downscale_overlay", default.overlay.max_side_px)]
+        {
+            if let Some((nw, nh)) = resize::fit_within(w, h, side) {
+                group.bench_function(stage, |b| b.iter(|| resize::downscale_area(black_box(&rgb), nw, nh)));
+            }
+        }
         for (name, options) in presets() {
             let v = vesselness::frangi(&gray_image, &options.frangi);
             group.bench_function(BenchmarkId::new("vesselness", name), |b| {
