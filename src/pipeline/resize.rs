@@ -27,7 +27,7 @@ const WEIGHT_ONE: u64 = 1 << WEIGHT_BITS;
 
 /// The source taps of each output index along one axis, padded with zero weights to one count
 /// `len` for all outputs, so that the horizontal pass runs a fixed number of taps (a constant of
-/// the compiled loop, [`horizontal`]): output `i` is `Σₖ weights[i·len + k] · src[first[i] + k]`,
+/// the compiled loop, [`horizontal_taps`]): output `i` is `Σₖ weights[i·len + k] · src[first[i] + k]`,
 /// weights summing to 2¹².
 struct Taps {
     first: Vec<u32>,
@@ -72,15 +72,14 @@ impl Taps {
 const ROUND: u32 = 1 << (2 * WEIGHT_BITS - 1);
 const SHIFT: u32 = 2 * WEIGHT_BITS;
 
-/// The horizontal pass over one vertically accumulated row (`acc`, interleaved RGB) with `T`
-/// taps an output pixel: the trip count a constant, so the taps unroll into straight-line
-/// multiply-adds. Called through a function pointer ([`horizontal_pass`]), once a row.
-fn horizontal<const T: usize>(acc: &[u32], xs: &Taps, out_row: &mut [u8]) {
-    for ((out_px, &x0), w) in out_row.chunks_exact_mut(3).zip(&xs.first).zip(xs.weights.chunks_exact(T)) {
-        let w: &[u32; T] = w.try_into().expect("chunks of T");
-        let a = &acc[x0 as usize * 3..][..3 * T];
+/// The horizontal pass over one vertically accumulated row (`acc`, interleaved RGB) with `len`
+/// taps an output pixel. Inlined into [`horizontal`] with `len` a constant, so that the taps
+/// unroll into straight-line multiply-adds.
+#[inline(always)]
+fn horizontal_taps(acc: &[u32], xs: &Taps, out_row: &mut [u8], len: usize) {
+    for ((out_px, &x0), w) in out_row.chunks_exact_mut(3).zip(&xs.first).zip(xs.weights.chunks_exact(len)) {
         let mut sum = [ROUND; 3];
-        for (px, &weight) in a.chunks_exact(3).zip(w) {
+        for (px, &weight) in acc[x0 as usize * 3..][..3 * len].chunks_exact(3).zip(w) {
             sum[0] += weight * px[0];
             sum[1] += weight * px[1];
             sum[2] += weight * px[2];
@@ -91,20 +90,15 @@ fn horizontal<const T: usize>(acc: &[u32], xs: &Taps, out_row: &mut [u8]) {
     }
 }
 
-/// [`horizontal`] for any tap count (windows wider than 16 source pixels: reductions beyond 15×).
+/// [`horizontal_taps`] compiled for `T` taps; called through a function pointer
+/// ([`horizontal_pass`]), once a row.
+fn horizontal<const T: usize>(acc: &[u32], xs: &Taps, out_row: &mut [u8]) {
+    horizontal_taps(acc, xs, out_row, T);
+}
+
+/// [`horizontal_taps`] for any tap count (windows wider than 16 source pixels: reductions beyond 15×).
 fn horizontal_any(acc: &[u32], xs: &Taps, out_row: &mut [u8]) {
-    for (x, out_px) in out_row.chunks_exact_mut(3).enumerate() {
-        let (x0, w) = xs.get(x);
-        let mut sum = [ROUND; 3];
-        for (px, &weight) in acc[x0 * 3..][..3 * w.len()].chunks_exact(3).zip(w) {
-            sum[0] += weight * px[0];
-            sum[1] += weight * px[1];
-            sum[2] += weight * px[2];
-        }
-        for (o, s) in out_px.iter_mut().zip(sum) {
-            *o = (s >> SHIFT) as u8;
-        }
-    }
+    horizontal_taps(acc, xs, out_row, xs.len);
 }
 
 /// The horizontal pass for `xs`'s tap count.
