@@ -182,6 +182,7 @@ pub fn fit_within(w: u32, h: u32, max_side: u32) -> Option<(u32, u32)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::eval::rng::SplitMix64;
     use image::Rgb;
 
     #[test]
@@ -224,12 +225,10 @@ mod tests {
     fn every_tap_count_gives_the_area_average_by_its_definition() {
         // Noise, so that a tap read from the wrong source pixel shows; factors from 1 to 40, tap
         // windows of 1 to 41 pixels (the fixed-count passes up to 16, `horizontal_any` above).
-        let mut state = 0x2545_f491_u32;
+        let mut rng = SplitMix64::new(0x2545_f491);
         let photo = RgbImage::from_fn(403, 117, |_, _| {
-            state ^= state << 13;
-            state ^= state >> 17;
-            state ^= state << 5;
-            Rgb([state as u8, (state >> 8) as u8, (state >> 16) as u8])
+            let [r, g, b, ..] = rng.next_u64().to_le_bytes();
+            Rgb([r, g, b])
         });
         let sizes = [(403, 116), (402, 117), (201, 58), (134, 39), (100, 50), (57, 17), (31, 9), (10, 3), (1, 1)];
         let lens: Vec<usize> = sizes.iter().map(|&(width, _)| Taps::new(403, width).len).collect();
