@@ -162,6 +162,7 @@ pub fn remove_small_components_reference(mask: &Mask, options: &SizeFilterOption
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::eval::rng::SplitMix64;
 
     fn mask_from_ascii(rows: &[&str]) -> Mask {
         let w = rows[0].len() as u32;
@@ -194,16 +195,14 @@ mod tests {
     #[test]
     fn runs_equal_the_pixel_reference() {
         // Pseudo-random masks of several densities and shapes, odd values as foreground too.
-        let mut state = 0x9E37_79B9u32;
+        let mut rng = SplitMix64::new(0x9E37_79B9);
         for (w, h, density) in
             [(1, 1, 50), (1, 40, 50), (40, 1, 50), (17, 5, 30), (64, 48, 10), (97, 61, 45), (200, 150, 20)]
         {
             let data = (0..w * h)
                 .map(|_| {
-                    state ^= state << 13;
-                    state ^= state >> 17;
-                    state ^= state << 5;
-                    if state % 100 < density { (state >> 8) as u8 | 1 } else { 0 }
+                    let v = rng.next_u64();
+                    if v % 100 < density { (v >> 8) as u8 | 1 } else { 0 }
                 })
                 .collect();
             let m = Mask::from_raw(w, h, data).unwrap();

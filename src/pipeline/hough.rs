@@ -510,6 +510,7 @@ pub(super) fn pixels_in_bin(mask: &Mask, acc: &Accumulator, peak: &Peak, out: &m
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::eval::rng::SplitMix64;
     use image::GrayImage;
 
     /// A mask from ASCII art: `#` is foreground, `.` background, one string per row.
@@ -551,13 +552,8 @@ mod tests {
 
     /// A deterministic pseudo-random mask with about `density` foreground.
     fn random_mask(width: u32, height: u32, density: f64, seed: u64) -> Mask {
-        let mut state = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
-        GrayImage::from_fn(width, height, |_, _| {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            image::Luma([if (state >> 11) as f64 / (1u64 << 53) as f64 <= density { 255 } else { 0 }])
-        })
+        let mut rng = SplitMix64::new(seed);
+        GrayImage::from_fn(width, height, |_, _| image::Luma([if rng.next_f64() <= density { 255 } else { 0 }]))
     }
 
     /// The oracle for `find_peaks`: MATLAB's `houghpeaks` loop transcribed, a full column-major
@@ -850,15 +846,10 @@ mod tests {
 
     #[test]
     fn walking_a_line_finds_the_pixels_of_its_bin() {
-        // A pseudo-random mask (xorshift), every bin of several resolutions: the walk and the scan
+        // A pseudo-random mask, every bin of several resolutions: the walk and the scan
         // that extract_segments does must give the same pixels.
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mask = GrayImage::from_fn(37, 23, |_, _| {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            image::Luma([if state % 5 == 0 { 255 } else { 0 }])
-        });
+        let mut rng = SplitMix64::new(0x2545_f491_4f6c_dd1d);
+        let mask = GrayImage::from_fn(37, 23, |_, _| image::Luma([if rng.below(5) == 0 { 255 } else { 0 }]));
         let foreground = foreground_pixels(&mask);
         for (theta_step_deg, rho_step_px) in [(1.0, 1.0), (3.0, 2.5), (0.7, 0.4)] {
             let acc = hough_transform(&mask, &HoughOptions { theta_step_deg, rho_step_px });

@@ -479,16 +479,12 @@ fn to_image(w: usize, h: usize, data: Vec<f32>) -> GrayF32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::eval::rng::SplitMix64;
     use image::Luma;
 
     fn pseudo_random_image(w: u32, h: u32, seed: u32) -> GrayF32 {
-        let mut state = seed.wrapping_mul(2_654_435_761).wrapping_add(1);
-        GrayF32::from_fn(w, h, |_, _| {
-            state ^= state << 13;
-            state ^= state >> 17;
-            state ^= state << 5;
-            Luma([(state % 256) as f32])
-        })
+        let mut rng = SplitMix64::new(u64::from(seed));
+        GrayF32::from_fn(w, h, |_, _| Luma([rng.below(256) as f32]))
     }
 
     fn max_abs_diff(a: &GrayF32, b: &GrayF32) -> f32 {
