@@ -8,6 +8,7 @@ use std::process::Command;
 use std::time::Duration;
 
 use image::RgbImage;
+use plantbranch::eval::rng::SplitMix64;
 
 use crate::helpers::*;
 
@@ -40,17 +41,10 @@ fn status_kib(field: &str) -> u64 {
     kib * 1024
 }
 
-/// Random-looking RGB bytes (xorshift), so PNG cannot compress them.
+/// Random-looking RGB bytes, so PNG cannot compress them.
 fn noise(w: u32, h: u32) -> RgbImage {
-    let mut state = 0x9E37_79B9_7F4A_7C15u64;
-    let bytes = (0..w as usize * h as usize * 3)
-        .map(|_| {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 32) as u8
-        })
-        .collect();
+    let mut rng = SplitMix64::new(0x9E37_79B9_7F4A_7C15);
+    let bytes = (0..w as usize * h as usize * 3).map(|_| (rng.next_u64() >> 32) as u8).collect();
     RgbImage::from_raw(w, h, bytes).unwrap()
 }
 
