@@ -208,7 +208,7 @@ fn digest(path: &Path) {
                 "level": s.threshold_level.to_bits(),
                 "mask": format!("{:016x}", fnv1a(s.mask.as_raw().iter().copied())),
                 "filtered": format!("{:016x}", fnv1a(s.filtered.as_raw().iter().copied())),
-                "votes": format!("{:016x}", fnv1a(s.accumulator.votes.iter().flat_map(|v| v.to_le_bytes()))),
+                "votes": format!("{:016x}", fnv1a(s.accumulator.iter().flat_map(|a| a.votes.iter().flat_map(|v| v.to_le_bytes())))),
                 "segments": format!("{}:{:016x}", s.segments.len(), fnv1a(segments)),
                 "branches": format!("{}:{:016x}", a.branches.len(), fnv1a(branches)),
                 "overlay": format!("{:016x}", fnv1a(overlay.as_raw().iter().copied())),

@@ -11,6 +11,7 @@ use crate::npy::write_npy;
 use crate::params::{self, RawValue};
 use crate::pipeline::decode::{DecodeLimits, decode_image_scaled, required_long_side_px};
 use crate::pipeline::overlay::draw_segments;
+use crate::pipeline::skeleton::graph::{NodeKind, SkeletonGraph};
 use crate::pipeline::{Control, OverlayMode, StageCapture, Stages, analyze_decoded};
 use crate::report::{build_report, encode_png};
 
@@ -29,7 +30,8 @@ pub struct AnalyzeArgs {
     #[arg(long, value_name = "OUT.png")]
     pub overlay: Option<PathBuf>,
     /// Write every stage into this directory: gray.npy, vesselness.npy, mask.png, filtered.png,
-    /// accumulator.npy, lines.png, overlay.png.
+    /// overlay.png, and accumulator.npy, lines.png (model `lines`) or centreline.png, graph.json
+    /// (model `skeleton`).
     #[arg(long, value_name = "DIR")]
     pub dump: Option<PathBuf>,
     /// Most pixels an image may have.
@@ -84,12 +86,21 @@ pub fn write_dump(dir: &Path, stages: &Stages, overlay_png: &[u8]) -> std::io::R
     let (w, h) = (stages.gray.width() as usize, stages.gray.height() as usize);
     write_npy(npy("gray.npy")?, &[h, w], stages.gray.as_raw())?;
     write_npy(npy("vesselness.npy")?, &[h, w], stages.vesselness.as_raw())?;
-    let acc = &stages.accumulator;
-    write_npy(npy("accumulator.npy")?, &[acc.n_rho, acc.n_theta], &acc.votes)?;
+    if let Some(acc) = &stages.accumulator {
+        write_npy(npy("accumulator.npy")?, &[acc.n_rho, acc.n_theta], &acc.votes)?;
+    }
     let png_err = |e: image::ImageError| std::io::Error::other(e.to_string());
     stages.mask.save(dir.join("mask.png")).map_err(png_err)?;
     stages.filtered.save(dir.join("filtered.png")).map_err(png_err)?;
-    draw_segments(&stages.filtered, &stages.segments).save(dir.join("lines.png")).map_err(png_err)?;
+    if stages.accumulator.is_some() {
+        draw_segments(&stages.filtered, &stages.segments).save(dir.join("lines.png")).map_err(png_err)?;
+    }
+    if let Some(centreline) = &stages.centreline {
+        centreline.save(dir.join("centreline.png")).map_err(png_err)?;
+    }
+    if let Some(graph) = &stages.graph {
+        fs::write(dir.join("graph.json"), graph_json(graph).to_string())?;
+    }
     fs::write(dir.join("overlay.png"), overlay_png)
 }
 
@@ -134,4 +145,28 @@ pub fn run_healthcheck(args: &HealthcheckArgs) -> Result<(), String> {
     let status_line = String::from_utf8_lossy(&head[..n]);
     let status = status_line.split_whitespace().nth(1).unwrap_or("?");
     if status == "200" { Ok(()) } else { Err(format!("{addr}/healthz answered {status}")) }
+}
+
+/// The skeleton graph as JSON for `--dump` (`graph.json`): nodes with their kind, position and
+/// pixels, edges with their end nodes, length and pixel path; analysed-image pixels.
+fn graph_json(graph: &SkeletonGraph) -> serde_json::Value {
+    let nodes: Vec<serde_json::Value> = graph
+        .nodes
+        .iter()
+        .enumerate()
+        .map(|(id, n)| {
+            let kind = match n.kind {
+                NodeKind::Tip => "tip",
+                NodeKind::Junction => "junction",
+                NodeKind::Loop => "loop",
+            };
+            serde_json::json!({"id": id, "kind": kind, "x": n.position.x, "y": n.position.y, "pixels": n.pixels})
+        })
+        .collect();
+    let edges: Vec<serde_json::Value> = graph
+        .edges
+        .iter()
+        .map(|e| serde_json::json!({"from": e.from, "to": e.to, "length_px": e.length_px(), "pixels": e.pixels}))
+        .collect();
+    serde_json::json!({"nodes": nodes, "edges": edges})
 }

@@ -9,11 +9,12 @@ use serde_json::{Map, Value, json};
 use crate::pipeline::definitions::RidgePolarity;
 use crate::pipeline::threshold::ThresholdMethod;
 use crate::pipeline::vesselness::StructureConstant;
-use crate::pipeline::{LineSearch, MAX_SIGMAS, Options, OverlayMode, PipelineError, Preset};
+use crate::pipeline::{LineSearch, MAX_SIGMAS, Model, Options, OverlayMode, PipelineError, Preset};
 
 /// Every accepted key, in the order [`echo`] lists them.
-pub const KEYS: [&str; 26] = [
+pub const KEYS: [&str; 27] = [
     "preset",
+    "model",
     "sigmas",
     "beta",
     "c",
@@ -98,8 +99,16 @@ where
             _ => return Err(PipelineError::invalid("preset", v.shown(), "`paper` or `default`")),
         },
     };
-    let mut options = Options::preset(preset);
-    for (key, value) in pairs.iter().filter(|(k, _)| *k != "preset") {
+    let model = match pairs.iter().find(|(k, _)| *k == "model") {
+        None => Options::preset(preset).model,
+        Some((_, v)) => match v.text().as_deref() {
+            Some("lines") => Model::Lines,
+            Some("skeleton") => Model::Skeleton,
+            _ => return Err(PipelineError::invalid("model", v.shown(), "`lines` or `skeleton`")),
+        },
+    };
+    let mut options = Options::preset_for(preset, model);
+    for (key, value) in pairs.iter().filter(|(k, _)| *k != "preset" && *k != "model") {
         apply(&mut options, key, value)?;
     }
     options.validate()?;
@@ -166,7 +175,8 @@ fn apply(o: &mut Options, key: &str, v: &RawValue) -> Result<(), PipelineError> 
             o.frangi.polarity = match v.text().as_deref() {
                 Some("dark") => RidgePolarity::Dark,
                 Some("bright") => RidgePolarity::Bright,
-                _ => return Err(PipelineError::invalid(key, v.shown(), "`dark` or `bright`")),
+                Some("both") => RidgePolarity::Both,
+                _ => return Err(PipelineError::invalid(key, v.shown(), "`dark`, `bright` or `both`")),
             }
         }
         "threshold" => {
@@ -209,7 +219,7 @@ fn apply(o: &mut Options, key: &str, v: &RawValue) -> Result<(), PipelineError> 
             }
         }
         "overlay_max_side_px" => o.overlay.max_side_px = integer(key, v, 64, 8192, "an integer in [64, 8192]")? as u32,
-        _ => unreachable!("keys are checked against KEYS first"),
+        _ => unreachable!("keys are checked against KEYS first; preset and model are read before the rest"),
     }
     Ok(())
 }
@@ -221,6 +231,7 @@ pub fn echo(o: &Options) -> Map<String, Value> {
     let round = |v: f32| v.to_string().parse::<f64>().unwrap_or(f64::from(v));
     let mut m = Map::new();
     m.insert("preset".into(), json!(o.preset.as_str()));
+    m.insert("model".into(), json!(o.model.as_str()));
     m.insert("sigmas".into(), json!(o.frangi.sigmas.iter().map(|&s| round(s)).collect::<Vec<_>>()));
     m.insert("beta".into(), json!(round(o.frangi.beta)));
     m.insert(

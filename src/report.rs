@@ -20,7 +20,10 @@ use crate::pipeline::{Analysis, Options};
 #[schema(example = json!({
     "count": 1,
     "branches": [{"id": 1, "theta_deg": -12.0, "rho_px": 183.0, "start": [120.0, 40.5], "end": [152.3, 190.0],
-                  "length_px": 152.9, "angle_deg": 77.8, "votes": 96, "color": "#e6194b"}],
+                  "length_px": 152.9, "angle_deg": 77.8, "votes": 96, "color": "#e6194b",
+                  "polyline": [[120.0, 40.5], [152.3, 190.0]], "path_length_px": 152.9, "width_px": null,
+                  "order": null, "parent": null}],
+    "structure": {"tips": 2, "junctions": 0, "total_length_px": 152.9, "count_by_order": []},
     "image": {"width": 384, "height": 512, "orientation_applied": 1},
     "params": {"preset": "default"},
     "timings_ms": {"decode": 0.8, "vesselness": 2.4, "threshold": 0.1, "size_filter": 0.2, "hough": 0.6,
@@ -31,6 +34,8 @@ pub struct AnalysisReport {
     pub count: usize,
     /// The branches, by votes descending.
     pub branches: Vec<BranchReport>,
+    /// Tips, junctions, total length and count by order of the branches (DESIGN.md §4a).
+    pub structure: StructureReport,
     /// The uploaded image.
     pub image: ImageReport,
     /// The effective parameters.
@@ -66,6 +71,30 @@ pub struct BranchReport {
     pub votes: u32,
     /// Overlay colour, `#rrggbb`.
     pub color: String,
+    /// The centreline from `start` (the base, where the model knows it) to `end` (the tip), `[x,
+    /// y]` points simplified to within about 1 px; `[start, end]` for the line model.
+    pub polyline: Vec<[f64; 2]>,
+    /// Length along the polyline, pixels (`length_px` is the chord).
+    pub path_length_px: f64,
+    /// Mean width along the branch, pixels; null where the model does not measure it.
+    pub width_px: Option<f64>,
+    /// 0 = the stem or trunk, 1 = grows from order 0, …; null where the model builds no hierarchy.
+    pub order: Option<u32>,
+    /// `id` of the branch this one grows from; null for order 0 or without a hierarchy.
+    pub parent: Option<usize>,
+}
+
+/// A summary of the branch structure.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct StructureReport {
+    /// Free ends of the branches (the line model: two per segment).
+    pub tips: usize,
+    /// Forks where branches meet (the line model finds none).
+    pub junctions: usize,
+    /// Sum of the branches' path lengths, pixels.
+    pub total_length_px: f64,
+    /// Number of branches of order 0, 1, 2, …; empty where there is no hierarchy.
+    pub count_by_order: Vec<usize>,
 }
 
 /// The uploaded image's size and how it was analysed.
@@ -143,13 +172,33 @@ pub fn build_report(
             angle_deg: round3(b.angle_deg()),
             votes: b.votes,
             color: color_hex(k),
+            polyline: b.polyline.iter().map(|p| [round3(p.x), round3(p.y)]).collect(),
+            path_length_px: round3(b.path_length_px()),
+            width_px: b.width_px.map(round3),
+            order: b.order,
+            parent: b.parent.map(|p| p + 1),
         })
         .collect();
+    let mut count_by_order: Vec<usize> = Vec::new();
+    for order in analysis.branches.iter().filter_map(|b| b.order) {
+        let o = order as usize;
+        if count_by_order.len() <= o {
+            count_by_order.resize(o + 1, 0);
+        }
+        count_by_order[o] += 1;
+    }
+    let structure = StructureReport {
+        tips: analysis.structure.tips,
+        junctions: analysis.structure.junctions,
+        total_length_px: round3(analysis.branches.iter().map(|b| b.path_length_px()).sum()),
+        count_by_order,
+    };
     let downscaled = (analysis.analysed_width, analysis.analysed_height) != (analysis.width, analysis.height);
     let t = &analysis.timings;
     AnalysisReport {
         count: analysis.branches.len(),
         branches,
+        structure,
         image: ImageReport {
             width: analysis.width,
             height: analysis.height,
@@ -196,6 +245,7 @@ mod tests {
             height: 30,
             analysed_width: 40,
             analysed_height: 30,
+            structure: Default::default(),
             timings: StageTimings::default(),
             overlay: None,
             stages: None,

@@ -92,6 +92,9 @@ pub struct AnalyzeParams {
     /// `paper` (the published method) or `default` (ours): the base values.
     #[schema(nullable = false, pattern = "^(paper|default)$")]
     preset: Option<String>,
+    /// `lines` (straight Hough segments) or `skeleton` (traced curved branches with a hierarchy).
+    #[schema(nullable = false, pattern = "^(lines|skeleton)$")]
+    model: Option<String>,
     /// Frangi scales, 1–16 values, each in (0, 32] px.
     #[schema(nullable = false, min_items = 1, max_items = 16)]
     sigmas: Option<Vec<f64>>,
@@ -101,8 +104,8 @@ pub struct AnalyzeParams {
     /// Structure sensitivity, `auto` or a number > 0 (grey levels 0–255).
     #[schema(nullable = false)]
     c: Option<KeywordOrNumber>,
-    /// Ridge polarity: `dark` or `bright`.
-    #[schema(nullable = false, pattern = "^(dark|bright)$")]
+    /// Ridge polarity: `dark`, `bright` or `both` (each pixel keeps the stronger).
+    #[schema(nullable = false, pattern = "^(dark|bright|both)$")]
     ridges: Option<String>,
     /// Binarisation: `otsu` or a number in [0, 1].
     #[schema(nullable = false)]
@@ -183,6 +186,9 @@ pub struct AnalyzeQuery {
     /// `paper` or `default`: the base values.
     #[param(example = "paper")]
     preset: Option<String>,
+    /// `lines` or `skeleton`.
+    #[param(example = "skeleton")]
+    model: Option<String>,
     /// Frangi scales, comma-separated: 1–16 values, each in (0, 32] px.
     #[param(example = "0.55,1,2")]
     sigmas: Option<String>,
@@ -191,7 +197,7 @@ pub struct AnalyzeQuery {
     /// Structure sensitivity: `auto` or a number > 0.
     #[param(example = "auto")]
     c: Option<String>,
-    /// `dark` or `bright`.
+    /// `dark`, `bright` or `both`.
     ridges: Option<String>,
     /// `otsu` or a number in [0, 1].
     threshold: Option<String>,

@@ -27,22 +27,55 @@ pub struct BranchOptions {
     pub collinear_px: f64,
 }
 
-/// One branch: a straight woody segment of the plant. Coordinates per `definitions.rs`.
+/// One branch: a straight woody segment of the plant (the line model) or a traced curved one
+/// ([`super::skeleton`]), with the structure fields of DESIGN.md §4a. Coordinates per
+/// `definitions.rs`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Branch {
-    /// Normal angle of the fitted line, degrees in `[−90, 90)`.
+    /// Normal angle of the chord `start`–`end`, degrees in `[−90, 90)`.
     pub theta_deg: f64,
-    /// Signed distance of the fitted line from the origin, pixels: `ρ = x·cos θ + y·sin θ`.
+    /// Signed distance of the chord's line from the origin, pixels: `ρ = x·cos θ + y·sin θ`.
     pub rho_px: f64,
-    /// One end of the fitted segment (the end nearer the first point in houghlines order).
+    /// One end of the branch: the base where the model knows it (`polyline[0]`); for the line model
+    /// the end nearer the first point in houghlines order.
     pub start: Point,
-    /// The other end.
+    /// The other end (the tip; the last point of `polyline`).
     pub end: Point,
-    /// Number of distinct mask pixels supporting the segment after outliers were dropped.
+    /// Number of distinct mask (or centreline) pixels supporting the branch.
     pub votes: u32,
+    /// The centreline from `start` to `end`, ≥ 2 points, simplified to within about 1 px;
+    /// `[start, end]` for the line model.
+    pub polyline: Vec<Point>,
+    /// Mean width along the branch, pixels; `None` where the model does not measure it.
+    pub width_px: Option<f64>,
+    /// 0 = stem or trunk, 1 = grows from an order-0 branch, …; `None` without a hierarchy.
+    pub order: Option<u32>,
+    /// 0-based index (in the same list) of the branch this one grows from; `None` for order 0 or
+    /// without a hierarchy.
+    pub parent: Option<usize>,
 }
 
 impl Branch {
+    /// A straight branch of the line model: polyline `[start, end]`, no width, no hierarchy.
+    pub fn line(theta_deg: f64, rho_px: f64, start: Point, end: Point, votes: u32) -> Branch {
+        Branch {
+            theta_deg,
+            rho_px,
+            start,
+            end,
+            votes,
+            polyline: vec![start, end],
+            width_px: None,
+            order: None,
+            parent: None,
+        }
+    }
+
+    /// Length along the polyline, pixels (`length_px` is the chord).
+    pub fn path_length_px(&self) -> f64 {
+        self.polyline.windows(2).map(|w| w[0].distance(w[1])).sum()
+    }
+
     /// Segment length in pixels.
     pub fn length_px(&self) -> f64 {
         self.start.distance(self.end)
@@ -54,11 +87,15 @@ impl Branch {
     }
 
     /// The branch with every coordinate mapped through `map` (e.g. from an analysed copy back to the
-    /// upload's pixels); θ and ρ are recomputed from the mapped end points.
+    /// upload's pixels); θ and ρ are recomputed from the mapped end points. The width is scaled by
+    /// the mean of the map's two axis scales, measured on the chord.
     pub fn mapped(&self, map: impl Fn(Point) -> Point) -> Branch {
         let (start, end) = (map(self.start), map(self.end));
         let (theta_deg, rho_px) = normal_form(start, end).unwrap_or((self.theta_deg, self.rho_px));
-        Branch { theta_deg, rho_px, start, end, votes: self.votes }
+        let polyline: Vec<Point> = self.polyline.iter().map(|&p| map(p)).collect();
+        let (o, ux, uy) = (map(Point::new(0.0, 0.0)), map(Point::new(1.0, 0.0)), map(Point::new(0.0, 1.0)));
+        let scale = 0.5 * (o.distance(ux) + o.distance(uy));
+        Branch { theta_deg, rho_px, start, end, polyline, width_px: self.width_px.map(|w| w * scale), ..self.clone() }
     }
 }
 
@@ -88,7 +125,8 @@ impl Branch {
             return Some(self.clone());
         }
         let at = |t: f64| Point::new(self.start.x + dx * t, self.start.y + dy * t);
-        Some(Branch { start: at(t0), end: at(t1), ..self.clone() })
+        let (start, end) = (at(t0), at(t1));
+        Some(Branch { start, end, polyline: vec![start, end], ..self.clone() })
     }
 }
 
@@ -184,7 +222,7 @@ fn merge_collinear(branches: &mut Vec<Branch>, options: &BranchOptions) {
                 let (start, end) = (at(lo), at(hi));
                 let (theta_deg, rho_px) = normal_form(start, end).unwrap_or((a.theta_deg, a.rho_px));
                 let votes = a.votes + b.votes;
-                branches[i] = Branch { theta_deg, rho_px, start, end, votes };
+                branches[i] = Branch::line(theta_deg, rho_px, start, end, votes);
                 branches.remove(j);
                 branches.sort_by_key(|b| std::cmp::Reverse(b.votes));
                 continue 'restart;
@@ -245,7 +283,7 @@ fn fit_branch(mut pixels: Vec<[u32; 2]>, outlier_px: f64) -> Option<(Branch, f64
         covered[((t(p) - t_min).floor() as usize).min(steps - 1)] = true;
     }
     let coverage = covered.iter().filter(|&&c| c).count() as f64 / steps as f64;
-    Some((Branch { theta_deg, rho_px, start, end, votes: inliers.len() as u32 }, coverage))
+    Some((Branch::line(theta_deg, rho_px, start, end, inliers.len() as u32), coverage))
 }
 
 #[cfg(test)]
@@ -333,19 +371,13 @@ mod tests {
 
     #[test]
     fn clipping_keeps_the_line_and_cuts_at_the_border() {
-        let b = Branch {
-            theta_deg: -45.0,
-            rho_px: 0.0,
-            start: Point::new(-5.0, -5.0),
-            end: Point::new(20.0, 20.0),
-            votes: 3,
-        };
+        let b = Branch::line(-45.0, 0.0, Point::new(-5.0, -5.0), Point::new(20.0, 20.0), 3);
         let c = b.clipped_to(10, 12).unwrap();
         assert!((c.start.x - 0.0).abs() < 1e-12 && (c.start.y - 0.0).abs() < 1e-12, "{c:?}");
         assert!((c.end.x - 9.0).abs() < 1e-12 && (c.end.y - 9.0).abs() < 1e-12, "{c:?}");
-        let outside = Branch { start: Point::new(-5.0, 3.0), end: Point::new(-1.0, 3.0), ..b.clone() };
+        let outside = Branch::line(-45.0, 0.0, Point::new(-5.0, 3.0), Point::new(-1.0, 3.0), 3);
         assert!(outside.clipped_to(10, 12).is_none());
-        let inside = Branch { start: Point::new(1.0, 1.0), end: Point::new(5.0, 3.0), ..b };
+        let inside = Branch::line(-45.0, 0.0, Point::new(1.0, 1.0), Point::new(5.0, 3.0), 3);
         assert_eq!(inside.clipped_to(10, 12), Some(inside.clone()));
     }
 

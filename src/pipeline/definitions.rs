@@ -27,6 +27,9 @@ pub enum RidgePolarity {
     Dark,
     /// Bright branches on a darker background.
     Bright,
+    /// Either: each pixel keeps the stronger of the two (a white-painted trunk on dark ground and
+    /// dark twigs on a bright sky in one photo).
+    Both,
 }
 
 impl RidgePolarity {
@@ -35,6 +38,7 @@ impl RidgePolarity {
         match self {
             RidgePolarity::Dark => "dark",
             RidgePolarity::Bright => "bright",
+            RidgePolarity::Both => "both",
         }
     }
 }

@@ -3,7 +3,9 @@
 //! Stages, in order (Amean et al., ACRA 2013, Figure 2): [`gray`] → [`vesselness`] → [`threshold`]
 //! → [`components`] (size filter) → [`hough`] (transform, then peaks and segments, or
 //! [`progressive`] search) → [`branches`] → [`colour`] and [`tree`] (evidence a line is a branch of
-//! the plant) → [`overlay`]. [`analyze`] runs them all; each stage is also usable alone. This module
+//! the plant) → [`overlay`]. With [`Model::Skeleton`] the [`skeleton`] model replaces the Hough,
+//! branch and evidence stages: centrelines traced into curved branches with a hierarchy.
+//! [`analyze`] runs them all; each stage is also usable alone. This module
 //! depends on std, `image`, `imageproc` (drawing), `rayon`, `pulp` and `thiserror` — nothing of
 //! HTTP or JSON.
 
@@ -18,6 +20,7 @@ pub mod hough;
 pub mod overlay;
 pub mod progressive;
 pub mod resize;
+pub mod skeleton;
 pub mod threshold;
 pub mod tree;
 pub mod vesselness;
@@ -36,6 +39,11 @@ pub use error::PipelineError;
 use hough::{Accumulator, HoughOptions, HoughSegment, PeakOptions, SegmentOptions};
 use overlay::OverlayOptions;
 use progressive::ProgressiveOptions;
+use skeleton::centreline::CentrelineOptions;
+use skeleton::evidence::EvidenceOptions;
+use skeleton::graph::{GraphOptions, SkeletonGraph};
+use skeleton::hierarchy::HierarchyOptions;
+use skeleton::{SkeletonOptions, StructureCounts};
 use threshold::ThresholdMethod;
 use tree::TreeOptions;
 use vesselness::{FrangiOptions, KernelStyle, StructureConstant};
@@ -55,6 +63,25 @@ impl Preset {
         match self {
             Preset::Paper => "paper",
             Preset::Default => "default",
+        }
+    }
+}
+
+/// How branches are found in the vesselness (DESIGN.md §3a `model`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Model {
+    /// Straight Hough segments grouped into branches (the paper's; §5.1, §5.3).
+    Lines,
+    /// Centrelines traced into curved branches with order and parent ([`skeleton`]; §5.4).
+    Skeleton,
+}
+
+impl Model {
+    /// The parameter spelling: `lines` or `skeleton`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Model::Lines => "lines",
+            Model::Skeleton => "skeleton",
         }
     }
 }
@@ -93,6 +120,8 @@ impl LineSearch {
 pub struct Options {
     /// The preset the other values started from.
     pub preset: Preset,
+    /// Straight lines or traced skeleton branches.
+    pub model: Model,
     /// Vesselness filter.
     pub frangi: FrangiOptions,
     /// Binarisation of the vesselness.
@@ -116,6 +145,8 @@ pub struct Options {
     pub colour: ColourOptions,
     /// Plant structure: branches must grow from the stem's tree.
     pub tree: TreeOptions,
+    /// The skeleton model's tunables ([`Model::Skeleton`]).
+    pub skeleton: SkeletonOptions,
     /// Analyse a copy whose longest side is at most this many pixels; 0 = never downscale.
     pub max_side_px: u32,
     /// Whether to draw the overlay.
@@ -123,6 +154,22 @@ pub struct Options {
     /// Overlay size.
     pub overlay: OverlayOptions,
 }
+
+/// The skeleton model's values, in pixels of a copy whose longest side is [`ANALYSIS_SIDE_PX`]
+/// (README, accuracy section: chosen on the real roots' `train/` split and the fixtures).
+pub const SKELETON_OPTIONS: SkeletonOptions = SkeletonOptions {
+    centreline: CentrelineOptions { low_ratio: 0.5 },
+    graph: GraphOptions { spur_widths: 3.0, spur_min_px: 6.0, bridge_px: 12.0, bridge_angle_deg: 35.0 },
+    hierarchy: HierarchyOptions { max_turn_deg: 60.0, width_weight_deg: 30.0, tangent_px: 6 },
+    evidence: EvidenceOptions {
+        straight_share: 0.02,
+        man_made_px: 100.0,
+        min_plant_share: 0.5,
+        border_px: 8.0,
+        min_branch_px: 10.0,
+        min_piece_px: 30.0,
+    },
+};
 
 /// Largest accepted σ, pixels: bounds the kernel radius (≤ 4σ = 128 px).
 pub const MAX_SIGMA_PX: f32 = 32.0;
@@ -150,10 +197,24 @@ impl Options {
         }
     }
 
+    /// The values of `preset` for `model`: the `default` preset's skeleton model filters at
+    /// σ = 1, 2, 4 px (a trunk many times a twig's width must respond across its whole width, or
+    /// its centreline splits into its two edges and its width reads as an edge's); everything else
+    /// is the preset's.
+    pub fn preset_for(preset: Preset, model: Model) -> Options {
+        let mut options = Options::preset(preset);
+        options.model = model;
+        if (preset, model) == (Preset::Default, Model::Skeleton) {
+            options.frangi.sigmas = vec![1.0, 2.0, 4.0];
+        }
+        options
+    }
+
     /// Preset `paper`: the published method (DESIGN.md §5.1).
     pub fn paper() -> Options {
         Options {
             preset: Preset::Paper,
+            model: Model::Lines,
             frangi: FrangiOptions {
                 sigmas: vec![0.55],
                 beta: 0.5,
@@ -177,6 +238,7 @@ impl Options {
             },
             colour: ColourOptions { min_plant_fraction: 0.0 },
             tree: TreeOptions { attach_px: 0.0 },
+            skeleton: SKELETON_OPTIONS,
             max_side_px: 0,
             overlay_mode: OverlayMode::Inline,
             overlay: OverlayOptions { max_side_px: 1600 },
@@ -320,10 +382,14 @@ pub struct Stages {
     pub mask: Mask,
     /// After the size filter.
     pub filtered: Mask,
-    /// The Hough accumulator.
-    pub accumulator: Accumulator,
-    /// All Hough segments.
+    /// The Hough accumulator ([`Model::Lines`]).
+    pub accumulator: Option<Accumulator>,
+    /// All Hough segments ([`Model::Lines`]; empty otherwise).
     pub segments: Vec<HoughSegment>,
+    /// The one-pixel centreline after pruning and bridging ([`Model::Skeleton`]).
+    pub centreline: Option<Mask>,
+    /// Its graph of tips, junctions and paths ([`Model::Skeleton`]).
+    pub graph: Option<SkeletonGraph>,
 }
 
 /// What [`analyze_with`] keeps besides the result.
@@ -364,6 +430,9 @@ pub struct Analysis {
     pub analysed_width: u32,
     /// See `analysed_width`.
     pub analysed_height: u32,
+    /// Tips and junctions of the branches found (the line model: two free ends a segment, no
+    /// junctions).
+    pub structure: StructureCounts,
     /// Time per stage.
     pub timings: StageTimings,
     /// The overlay, if [`OverlayMode::Inline`].
@@ -421,7 +490,9 @@ fn analyze_in_frame(
     let downscaled = downscale_to_fit(photo, frame, options.max_side_px);
     let analysed = downscaled.as_ref().unwrap_or(photo);
     let (aw, ah) = analysed.dimensions();
-    check_accumulator_size(aw, ah, &options.hough, options.line_search)?;
+    if options.model == Model::Lines {
+        check_accumulator_size(aw, ah, &options.hough, options.line_search)?;
+    }
     // Under `StageCapture::Discard` each plane is dropped once the next stage has read it, so that
     // a large photo's peak is the Frangi stage's (photo, grey, vesselness), not every plane at once.
     let keep = control.capture == StageCapture::Keep;
@@ -434,7 +505,12 @@ fn analyze_in_frame(
     let t = Instant::now();
     let level = threshold::threshold_level(&vesselness, options.threshold);
     let mask = threshold::binarize(&vesselness, level);
-    let vesselness = keep.then_some(vesselness);
+    // The skeleton model reads the vesselness again after the size filter.
+    let (vesselness, vesselness_for_skeleton) = match (keep, options.model) {
+        (true, _) => (Some(vesselness), None),
+        (false, Model::Skeleton) => (None, Some(vesselness)),
+        (false, Model::Lines) => (None, None),
+    };
     timings.threshold = t.elapsed();
 
     let t = Instant::now();
@@ -443,37 +519,33 @@ fn analyze_in_frame(
     timings.size_filter = t.elapsed();
     check()?;
 
-    let t = Instant::now();
-    let accumulator = hough::hough_transform(&filtered, &options.hough);
-    let segments = match options.line_search {
-        LineSearch::Peaks => {
-            let peaks = hough::find_peaks(&accumulator, &options.peaks);
-            hough::extract_segments(&filtered, &accumulator, &peaks, &options.segments)
-        }
-        LineSearch::Progressive => {
-            let progressive = ProgressiveOptions { max_lines: options.peaks.num_peaks, ..options.progressive };
-            let stop = || control.cancel.is_some_and(|flag| flag.load(Ordering::Relaxed));
-            progressive::progressive_segments(&filtered, &accumulator, &options.segments, &progressive, &stop)
-        }
-    };
-    timings.hough = t.elapsed();
-    check()?;
-
-    let t = Instant::now();
     let (sx, sy) = (f64::from(width) / f64::from(aw), f64::from(height) / f64::from(ah));
     let to_photo = |p: Point| Point::new((p.x + 0.5) * sx - 0.5, (p.y + 0.5) * sy - 0.5);
-    let mut found: Vec<Branch> =
-        branches::cluster_lines(&segments, &options.branches).iter().filter_map(|b| b.clipped_to(aw, ah)).collect();
-    if options.colour.min_plant_fraction > 0.0 {
-        found.retain(|b| colour::plant_fraction(analysed, b.start, b.end) >= options.colour.min_plant_fraction);
-    }
-    let kept = tree::plant_tree(&found, &options.tree);
-    if kept.len() < found.len() {
-        found = kept.iter().map(|&i| found[i].clone()).collect();
-    }
-    let branches: Vec<Branch> =
-        if (aw, ah) != (width, height) { found.iter().map(|b| b.mapped(to_photo)).collect() } else { found };
-    timings.branches = t.elapsed();
+    let found = match options.model {
+        Model::Lines => find_lines(analysed, &filtered, options, control, &mut timings)?,
+        Model::Skeleton => {
+            let t = Instant::now();
+            let v = vesselness.as_ref().or(vesselness_for_skeleton.as_ref()).expect("kept for the skeleton model");
+            let traced = skeleton::trace_branches(analysed, v, level, &options.size_filter, &options.skeleton);
+            timings.branches = t.elapsed();
+            Found {
+                branches: traced.branches,
+                structure: traced.counts,
+                accumulator: None,
+                segments: Vec::new(),
+                centreline: Some(traced.centreline),
+                graph: Some(traced.graph),
+            }
+        }
+    };
+    drop(vesselness_for_skeleton);
+    let t = Instant::now();
+    let branches: Vec<Branch> = if (aw, ah) != (width, height) {
+        found.branches.iter().map(|b| b.mapped(to_photo)).collect()
+    } else {
+        found.branches
+    };
+    timings.branches += t.elapsed();
 
     let t = Instant::now();
     let overlay = match options.overlay_mode {
@@ -483,12 +555,92 @@ fn analyze_in_frame(
     timings.overlay = t.elapsed();
 
     let stages = match (gray, vesselness, mask) {
-        (Some(gray), Some(vesselness), Some(mask)) => {
-            Some(Box::new(Stages { gray, vesselness, threshold_level: level, mask, filtered, accumulator, segments }))
-        }
+        (Some(gray), Some(vesselness), Some(mask)) => Some(Box::new(Stages {
+            gray,
+            vesselness,
+            threshold_level: level,
+            mask,
+            filtered,
+            accumulator: found.accumulator,
+            segments: found.segments,
+            centreline: found.centreline,
+            graph: found.graph,
+        })),
         _ => None,
     };
-    Ok(Analysis { branches, width, height, analysed_width: aw, analysed_height: ah, timings, overlay, stages })
+    let structure = found.structure;
+    Ok(Analysis {
+        branches,
+        width,
+        height,
+        analysed_width: aw,
+        analysed_height: ah,
+        structure,
+        timings,
+        overlay,
+        stages,
+    })
+}
+
+/// The branches a model found, in the analysed frame, and what it leaves for the stage dump.
+struct Found {
+    branches: Vec<Branch>,
+    structure: StructureCounts,
+    accumulator: Option<Accumulator>,
+    segments: Vec<HoughSegment>,
+    centreline: Option<Mask>,
+    graph: Option<SkeletonGraph>,
+}
+
+/// The line model: Hough transform, line search, grouping, and the colour and tree evidence.
+fn find_lines(
+    analysed: &RgbImage,
+    filtered: &Mask,
+    options: &Options,
+    control: &Control,
+    timings: &mut StageTimings,
+) -> Result<Found, PipelineError> {
+    let (aw, ah) = analysed.dimensions();
+    let t = Instant::now();
+    let accumulator = hough::hough_transform(filtered, &options.hough);
+    let segments = match options.line_search {
+        LineSearch::Peaks => {
+            let peaks = hough::find_peaks(&accumulator, &options.peaks);
+            hough::extract_segments(filtered, &accumulator, &peaks, &options.segments)
+        }
+        LineSearch::Progressive => {
+            let progressive = ProgressiveOptions { max_lines: options.peaks.num_peaks, ..options.progressive };
+            let stop = || control.cancel.is_some_and(|flag| flag.load(Ordering::Relaxed));
+            progressive::progressive_segments(filtered, &accumulator, &options.segments, &progressive, &stop)
+        }
+    };
+    timings.hough = t.elapsed();
+    match control.cancel {
+        Some(flag) if flag.load(Ordering::Relaxed) => return Err(PipelineError::Cancelled),
+        _ => {}
+    }
+
+    let t = Instant::now();
+    let mut found: Vec<Branch> =
+        branches::cluster_lines(&segments, &options.branches).iter().filter_map(|b| b.clipped_to(aw, ah)).collect();
+    if options.colour.min_plant_fraction > 0.0 {
+        found.retain(|b| colour::plant_fraction(analysed, b.start, b.end) >= options.colour.min_plant_fraction);
+    }
+    let kept = tree::plant_tree(&found, &options.tree);
+    if kept.len() < found.len() {
+        found = kept.iter().map(|&i| found[i].clone()).collect();
+    }
+    timings.branches = t.elapsed();
+    let structure = StructureCounts { tips: 2 * found.len(), junctions: 0 };
+    let keep = control.capture == StageCapture::Keep;
+    Ok(Found {
+        branches: found,
+        structure,
+        accumulator: keep.then_some(accumulator),
+        segments: if keep { segments } else { Vec::new() },
+        centreline: None,
+        graph: None,
+    })
 }
 
 /// Refuses Hough resolutions whose accumulator for a `w × h` image exceeds

@@ -50,7 +50,7 @@ pub struct OverlayOptions {
     pub max_side_px: u32,
 }
 
-/// Draws `branches` (in the photo's pixel coordinates) over a copy of `photo` scaled to fit
+/// Draws each of `branches`' polylines (in the photo's pixel coordinates) over a copy of `photo` scaled to fit
 /// `options.max_side_px` (area average, [`resize::downscale_area`]); line width follows the
 /// overlay's size.
 pub fn draw_overlay(photo: &RgbImage, branches: &[Branch], options: &OverlayOptions) -> RgbImage {
@@ -73,13 +73,15 @@ pub fn draw_overlay_in_frame(
     let to_canvas = |p: Point| ((p.x + 0.5) * sx - 0.5, (p.y + 0.5) * sy - 0.5);
     let half_width = (f64::from(canvas.width().max(canvas.height())) / 400.0).max(1.0);
     for (k, branch) in branches.iter().enumerate() {
-        draw_thick_line(
-            &mut canvas,
-            to_canvas(branch.start),
-            to_canvas(branch.end),
-            half_width,
-            Rgb(PALETTE[k % PALETTE.len()]),
-        );
+        for piece in branch.polyline.windows(2) {
+            draw_thick_line(
+                &mut canvas,
+                to_canvas(piece[0]),
+                to_canvas(piece[1]),
+                half_width,
+                Rgb(PALETTE[k % PALETTE.len()]),
+            );
+        }
     }
     canvas
 }
@@ -121,7 +123,7 @@ mod tests {
     use super::*;
 
     fn branch(start: Point, end: Point) -> Branch {
-        Branch { theta_deg: 0.0, rho_px: 0.0, start, end, votes: 1 }
+        Branch::line(0.0, 0.0, start, end, 1)
     }
 
     #[test]

@@ -115,7 +115,7 @@ mod tests {
     fn branch(a: (f64, f64), b: (f64, f64)) -> Branch {
         let (start, end) = (Point::new(a.0, a.1), Point::new(b.0, b.1));
         let (theta_deg, rho_px) = normal_form(start, end).unwrap();
-        Branch { theta_deg, rho_px, start, end, votes: start.distance(end) as u32 }
+        Branch::line(theta_deg, rho_px, start, end, start.distance(end) as u32)
     }
 
     const ON: TreeOptions = TreeOptions { attach_px: 8.0 };

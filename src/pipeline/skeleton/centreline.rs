@@ -1,0 +1,275 @@
+//! Centrelines: the vesselness binarised with hysteresis, thinned to one pixel, and the local width.
+//!
+//! Hysteresis (Canny, *A computational approach to edge detection*, IEEE PAMI 8(6), 1986,
+//! doi:10.1109/TPAMI.1986.4767851) keeps the weak parts of a ridge that touch a strong part, so a
+//! branch fading where a leaf or the light crosses it stays one piece. Thinning is Zhang & Suen, *A
+//! fast parallel algorithm for thinning digital patterns*, CACM 27(3), 1984,
+//! doi:10.1145/357994.358023, followed by one sequential pass that removes the pixels an 8-connected
+//! line does not need (the corners of its 4-connected staircases), so that every centreline pixel
+//! with three or more neighbours is a real fork. Width comes from a 3-4 chamfer distance transform
+//! (Borgefors, *Distance transformations in digital images*, CVGIP 34(3), 1986,
+//! doi:10.1016/0734-189X(86)90122-2).
+
+use crate::pipeline::components::label_components;
+use crate::pipeline::definitions::{Connectivity, GrayF32, Mask};
+
+/// Tunables of [`hysteresis_mask`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CentrelineOptions {
+    /// The weak threshold as a share of the strong one (the binarisation level), in `(0, 1]`:
+    /// pixels above it are kept when their 8-connected piece holds a pixel above the strong one.
+    pub low_ratio: f32,
+}
+
+/// Offsets of the 8 neighbours in ring order: N, NE, E, SE, S, SW, W, NW (y grows down).
+pub const RING: [(i32, i32); 8] = [(0, -1), (1, -1), (1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1)];
+
+/// Pixels above `low_ratio · level` whose 8-connected piece has a pixel above `level`.
+pub fn hysteresis_mask(vesselness: &GrayF32, level: f32, options: &CentrelineOptions) -> Mask {
+    let (w, h) = vesselness.dimensions();
+    let low = level * options.low_ratio;
+    let weak = Mask::from_fn(w, h, |x, y| image::Luma([if vesselness.get_pixel(x, y).0[0] > low { 255 } else { 0 }]));
+    let (labels, sizes) = label_components(&weak, Connectivity::Eight);
+    let mut strong = vec![false; sizes.len()];
+    for (&label, &v) in labels.iter().zip(vesselness.as_raw()) {
+        if label != 0 && v > level {
+            strong[label as usize] = true;
+        }
+    }
+    let raw = labels.iter().map(|&l| if l != 0 && strong[l as usize] { 255 } else { 0 }).collect();
+    Mask::from_raw(w, h, raw).expect("one value per pixel")
+}
+
+/// A `(w + 2) × (h + 2)` copy of `mask` as 0/1 with a background border, so that every pixel of
+/// the image has 8 neighbours to read.
+struct Padded {
+    w: usize,
+    px: Vec<u8>,
+}
+
+impl Padded {
+    fn new(mask: &Mask) -> Padded {
+        let (w, h) = (mask.width() as usize, mask.height() as usize);
+        let mut px = vec![0u8; (w + 2) * (h + 2)];
+        for (y, row) in mask.as_raw().chunks_exact(w.max(1)).enumerate().take(h) {
+            for (x, &v) in row.iter().enumerate() {
+                px[(y + 1) * (w + 2) + x + 1] = u8::from(v != 0);
+            }
+        }
+        Padded { w: w + 2, px }
+    }
+
+    /// The 8 neighbours of padded index `i` as bits, ring order from bit 0 (N) to bit 7 (NW).
+    #[inline]
+    fn ring(&self, i: usize) -> u8 {
+        let w = self.w;
+        let n = [i - w, i - w + 1, i + 1, i + w + 1, i + w, i + w - 1, i - 1, i - w - 1];
+        n.iter().enumerate().fold(0u8, |bits, (k, &j)| bits | (self.px[j] << k))
+    }
+
+    fn into_mask(self, width: u32, height: u32) -> Mask {
+        let w = self.w;
+        Mask::from_fn(width, height, |x, y| image::Luma([255 * self.px[(y as usize + 1) * w + x as usize + 1]]))
+    }
+}
+
+/// Number of 8-connected groups among the set neighbours of `ring` (bits in [`RING`] order).
+fn neighbour_groups(ring: u8) -> u32 {
+    let mut parent: [usize; 8] = std::array::from_fn(|k| k);
+    fn find(p: &mut [usize; 8], mut k: usize) -> usize {
+        while p[k] != k {
+            k = p[k];
+        }
+        k
+    }
+    for (a, da) in RING.iter().enumerate() {
+        for (b, db) in RING.iter().enumerate().skip(a + 1) {
+            if ring >> a & 1 == 1 && ring >> b & 1 == 1 && (da.0 - db.0).abs() <= 1 && (da.1 - db.1).abs() <= 1 {
+                let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
+                parent[ra] = rb;
+            }
+        }
+    }
+    (0..8).filter(|&k| ring >> k & 1 == 1 && find(&mut parent, k) == k).count() as u32
+}
+
+/// Zhang–Suen thinning, then the staircase corners removed: a one-pixel, 8-connected centreline
+/// with the topology of `mask`.
+pub fn thin(mask: &Mask) -> Mask {
+    let (width, height) = mask.dimensions();
+    let mut p = Padded::new(mask);
+    let mut live: Vec<usize> = (0..p.px.len()).filter(|&i| p.px[i] != 0).collect();
+    let mut doomed = Vec::new();
+    loop {
+        let mut changed = false;
+        for pass in 0..2 {
+            doomed.clear();
+            for &i in &live {
+                let r = p.ring(i);
+                let b = r.count_ones();
+                if !(3..=6).contains(&b) {
+                    continue;
+                }
+                // A(P1): 0 → 1 transitions around the ring.
+                let a = (0..8).filter(|&k| r >> k & 1 == 0 && r >> ((k + 1) % 8) & 1 == 1).count();
+                if a != 1 {
+                    continue;
+                }
+                let bit = |k: usize| r >> k & 1 == 1;
+                let (n, e, s, wst) = (bit(0), bit(2), bit(4), bit(6));
+                let remove = if pass == 0 { !(e && s && (n || wst)) } else { !(n && wst && (e || s)) };
+                if remove {
+                    doomed.push(i);
+                }
+            }
+            for &i in &doomed {
+                p.px[i] = 0;
+            }
+            changed |= !doomed.is_empty();
+            live.retain(|&i| p.px[i] != 0);
+        }
+        if !changed {
+            break;
+        }
+    }
+    remove_corners_padded(&mut p, &live);
+    p.into_mask(width, height)
+}
+
+/// Removes, in one raster-order pass, every pixel whose neighbours are connected to each other
+/// without it and that is an L's corner or has three or more neighbours: the corners of 4-connected staircases, the doubled last pixel of a line
+/// end, the knob a pruned spur leaves on its junction. Connectivity is kept.
+pub fn remove_corners(mask: &Mask) -> Mask {
+    let (width, height) = mask.dimensions();
+    let mut p = Padded::new(mask);
+    let live: Vec<usize> = (0..p.px.len()).filter(|&i| p.px[i] != 0).collect();
+    remove_corners_padded(&mut p, &live);
+    p.into_mask(width, height)
+}
+
+fn remove_corners_padded(p: &mut Padded, live: &[usize]) {
+    let groups: [u32; 256] = std::array::from_fn(|r| neighbour_groups(r as u8));
+    // Two edge neighbours at a right angle (N–E, E–S, S–W, W–N): the pixel is an L's corner.
+    let corner = |r: u8| (0..4).any(|k| r >> (2 * k) & 1 == 1 && r >> ((2 * k + 2) % 8) & 1 == 1);
+    for &i in live {
+        let r = p.ring(i);
+        // With two neighbours only an L's corner goes: a line's end pixel with two touching
+        // neighbours would go too, then the next, and the line would unravel.
+        let redundant = groups[r as usize] == 1 && (r.count_ones() >= 3 || (r.count_ones() == 2 && corner(r)));
+        if redundant {
+            p.px[i] = 0;
+        }
+    }
+}
+
+/// The 3-4 chamfer distance of every pixel to the nearest background pixel (outside the image
+/// counts as background), in pixels (≈ Euclidean within 8 %); 0 on the background.
+pub fn distance_to_background(mask: &Mask) -> Vec<f32> {
+    let (w, h) = (mask.width() as usize, mask.height() as usize);
+    let big = u32::MAX / 2;
+    let mut d: Vec<u32> = mask.as_raw().iter().map(|&v| if v != 0 { big } else { 0 }).collect();
+    let at = |d: &[u32], x: isize, y: isize| -> u32 {
+        if x < 0 || y < 0 || x >= w as isize || y >= h as isize { 0 } else { d[y as usize * w + x as usize] }
+    };
+    for y in 0..h as isize {
+        for x in 0..w as isize {
+            let i = y as usize * w + x as usize;
+            if d[i] == 0 {
+                continue;
+            }
+            let m = (at(&d, x - 1, y) + 3)
+                .min(at(&d, x, y - 1) + 3)
+                .min(at(&d, x - 1, y - 1) + 4)
+                .min(at(&d, x + 1, y - 1) + 4);
+            d[i] = d[i].min(m);
+        }
+    }
+    for y in (0..h as isize).rev() {
+        for x in (0..w as isize).rev() {
+            let i = y as usize * w + x as usize;
+            if d[i] == 0 {
+                continue;
+            }
+            let m = (at(&d, x + 1, y) + 3)
+                .min(at(&d, x, y + 1) + 3)
+                .min(at(&d, x + 1, y + 1) + 4)
+                .min(at(&d, x - 1, y + 1) + 4);
+            d[i] = d[i].min(m);
+        }
+    }
+    d.iter().map(|&v| v as f32 / 3.0).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mask(rows: &[&str]) -> Mask {
+        Mask::from_fn(rows[0].len() as u32, rows.len() as u32, |x, y| {
+            image::Luma([if rows[y as usize].as_bytes()[x as usize] == b'#' { 255 } else { 0 }])
+        })
+    }
+
+    fn count(m: &Mask) -> usize {
+        m.pixels().filter(|p| p[0] != 0).count()
+    }
+
+    #[test]
+    fn a_thick_bar_thins_to_one_pixel_line() {
+        let bar = Mask::from_fn(40, 11, |x, y| {
+            image::Luma([if (3..8).contains(&y) && (2..38).contains(&x) { 255 } else { 0 }])
+        });
+        let t = thin(&bar);
+        for x in 6..34 {
+            let column: Vec<u32> = (0..11).filter(|&y| t.get_pixel(x, y).0[0] != 0).collect();
+            assert_eq!(column, vec![5], "column {x}");
+        }
+        // Every centreline pixel but the two ends has exactly two neighbours.
+        let p = Padded::new(&t);
+        let degrees: Vec<u32> = (0..p.px.len()).filter(|&i| p.px[i] != 0).map(|i| p.ring(i).count_ones()).collect();
+        assert_eq!(degrees.iter().filter(|&&d| d == 1).count(), 2, "{degrees:?}");
+        assert!(degrees.iter().all(|&d| d <= 2), "{degrees:?}");
+    }
+
+    #[test]
+    fn staircase_corners_go_and_the_line_stays_connected() {
+        let stairs = mask(&["##.....", ".##....", "..##...", "...##..", "....##."]);
+        let t = thin(&stairs);
+        assert_eq!(count(&t), 6, "a diagonal of five pixels and the last one is left");
+        let (_, sizes) = label_components(&t, Connectivity::Eight);
+        assert_eq!(sizes.len(), 2, "one piece");
+    }
+
+    #[test]
+    fn hysteresis_keeps_weak_pixels_touching_strong_ones() {
+        let v = GrayF32::from_fn(10, 3, |x, y| {
+            image::Luma([match (x, y) {
+                (0..=4, 1) => 0.6,
+                (5..=7, 1) => 0.3,
+                (9, 1) => 0.3,
+                _ => 0.0,
+            }])
+        });
+        let m = hysteresis_mask(&v, 0.5, &CentrelineOptions { low_ratio: 0.5 });
+        let row: Vec<bool> = (0..10).map(|x| m.get_pixel(x, 1).0[0] != 0).collect();
+        assert_eq!(row, [true, true, true, true, true, true, true, true, false, false]);
+    }
+
+    #[test]
+    fn chamfer_distance_of_a_bar_peaks_at_its_centre() {
+        let bar = Mask::from_fn(20, 9, |_, y| image::Luma([if (2..7).contains(&y) { 255 } else { 0 }]));
+        let d = distance_to_background(&bar);
+        assert_eq!(d[4 * 20 + 10], 3.0);
+        assert_eq!(d[2 * 20 + 10], 1.0);
+        assert_eq!(d[0], 0.0);
+    }
+
+    #[test]
+    fn neighbour_groups_counts_8_connected_runs() {
+        assert_eq!(neighbour_groups(0), 0);
+        assert_eq!(neighbour_groups(0b0000_0101), 1, "N and E touch diagonally");
+        assert_eq!(neighbour_groups(0b0001_0001), 2, "N and S do not");
+        assert_eq!(neighbour_groups(0b0101_0100), 1, "E, S, W: S touches both");
+        assert_eq!(neighbour_groups(0b0010_1001), 3, "N, SE, SW: a Y");
+    }
+}

@@ -1,0 +1,130 @@
+//! Evidence that a traced path is a branch: what is not one is dropped (DESIGN.md §5.4, step 5).
+//!
+//! Poles, wires, door frames, rails and the borders of a case or a photo are straight over their
+//! whole length; branches bend, fork and taper. A path is *straight* when it lies within
+//! `straight_share` of its length (and at least 1.5 px) of its chord. A path that runs along the
+//! photo's border for most of its length is dropped (a frame, a case's edge); a straight path is
+//! dropped when it runs from one border of the photo to another (a wire, a frame edge), or when it
+//! is long and not plant-coloured (a grey pole, a white frame; bark and stems are
+//! green to brown, [`crate::pipeline::colour`]). Pieces with little centreline in all are clutter.
+
+use image::RgbImage;
+
+use crate::pipeline::colour::is_plant_coloured;
+use crate::pipeline::definitions::Point;
+
+/// Tunables of [`is_man_made`] and of the length rules. Lengths are pixels of the analysed image.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EvidenceOptions {
+    /// A path within this share of its length of its chord is straight.
+    pub straight_share: f64,
+    /// A straight path at least this long needs plant colour to stay.
+    pub man_made_px: f64,
+    /// Share of a straight path's samples that must be plant-coloured for it to stay.
+    pub min_plant_share: f64,
+    /// Within this distance of the image's edge a point touches the border.
+    pub border_px: f64,
+    /// A branch shorter than this is dropped (a leaf nub, a hair).
+    pub min_branch_px: f64,
+    /// A tree of kept branches (an order-0 branch and all that grows from it) whose lengths add up
+    /// to less than this is dropped (clutter).
+    pub min_piece_px: f64,
+}
+
+/// Largest distance of `points` from the chord `points[0]`–last, pixels.
+fn deviation_from_chord(points: &[Point]) -> f64 {
+    let (a, b) = (points[0], points[points.len() - 1]);
+    points.iter().map(|p| p.distance_to_segment(a, b)).fold(0.0, f64::max)
+}
+
+/// Whether `points` (a branch's centreline, pixels of `photo`, the analysed image) is a straight
+/// man-made line rather than a branch, by the rules of the module doc.
+pub fn is_man_made(points: &[Point], photo: &RgbImage, options: &EvidenceOptions) -> bool {
+    if points.len() < 2 {
+        return false;
+    }
+    let (w, h) = (f64::from(photo.width()) - 1.0, f64::from(photo.height()) - 1.0);
+    let near = |p: &Point| -> [bool; 4] {
+        let b = options.border_px;
+        [p.x <= b, p.y <= b, p.x >= w - b, p.y >= h - b]
+    };
+    let samples = sample(points, 1.0);
+    if samples.iter().filter(|p| near(p).iter().any(|&n| n)).count() * 2 > samples.len() {
+        // Along the photo's (or a case's) edge for most of its length: a frame, straight or not.
+        return true;
+    }
+    let length: f64 = points.windows(2).map(|w| w[0].distance(w[1])).sum();
+    // The last pixels before a junction bend into it whatever meets there: judged without them.
+    let trim = (samples.len() / 10).min(8);
+    let inner = &samples[trim..samples.len() - trim];
+    let chord = inner[0].distance(inner[inner.len() - 1]);
+    if deviation_from_chord(inner) > (options.straight_share * chord).max(1.5) {
+        return false;
+    }
+    let (first, last) = (near(&points[0]), near(&points[points.len() - 1]));
+    if first.iter().any(|&f| f) && last.iter().any(|&l| l) && first != last {
+        return true;
+    }
+    if length < options.man_made_px {
+        return false;
+    }
+    let plant = samples
+        .iter()
+        .filter(|p| {
+            let (x, y) = (p.x.round().clamp(0.0, w) as u32, p.y.round().clamp(0.0, h) as u32);
+            is_plant_coloured(photo.get_pixel(x, y).0)
+        })
+        .count();
+    (plant as f64) < options.min_plant_share * samples.len() as f64
+}
+
+/// Points every `step_px` along the polyline.
+fn sample(points: &[Point], step_px: f64) -> Vec<Point> {
+    let mut out = vec![points[0]];
+    for w in points.windows(2) {
+        let d = w[0].distance(w[1]);
+        let n = (d / step_px).ceil().max(1.0) as usize;
+        for k in 1..=n {
+            let t = k as f64 / n as f64;
+            out.push(Point::new(w[0].x + (w[1].x - w[0].x) * t, w[0].y + (w[1].y - w[0].y) * t));
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const OPTIONS: EvidenceOptions = EvidenceOptions {
+        straight_share: 0.02,
+        man_made_px: 100.0,
+        min_plant_share: 0.5,
+        border_px: 3.0,
+        min_branch_px: 8.0,
+        min_piece_px: 20.0,
+    };
+
+    #[test]
+    fn a_wire_across_the_photo_and_a_grey_pole_are_man_made_a_bent_grey_root_is_not() {
+        let grey = RgbImage::from_pixel(200, 160, image::Rgb([128, 128, 128]));
+        let wire = [Point::new(0.0, 40.0), Point::new(199.0, 44.0)];
+        assert!(is_man_made(&wire, &grey, &OPTIONS));
+        let pole = [Point::new(100.0, 20.0), Point::new(101.0, 150.0)];
+        assert!(is_man_made(&pole, &grey, &OPTIONS));
+        let bent = [Point::new(100.0, 20.0), Point::new(120.0, 80.0), Point::new(101.0, 150.0)];
+        assert!(!is_man_made(&bent, &grey, &OPTIONS));
+        let short = [Point::new(100.0, 20.0), Point::new(100.0, 80.0)];
+        assert!(!is_man_made(&short, &grey, &OPTIONS));
+        let frame =
+            [Point::new(10.0, 158.0), Point::new(100.0, 157.0), Point::new(190.0, 159.0), Point::new(197.0, 120.0)];
+        assert!(is_man_made(&frame, &grey, &OPTIONS), "along the bottom edge, bent at the corner");
+    }
+
+    #[test]
+    fn a_long_straight_brown_stem_stays() {
+        let bark = RgbImage::from_pixel(200, 160, image::Rgb([110, 80, 40]));
+        let stem = [Point::new(100.0, 20.0), Point::new(101.0, 150.0)];
+        assert!(!is_man_made(&stem, &bark, &OPTIONS));
+    }
+}

@@ -1,0 +1,232 @@
+//! Branches from the graph: a base per connected piece, then at each junction the path goes on
+//! along the most collinear edge of similar width, and the other edges start branches whose parent
+//! it is (DESIGN.md §5.4, step 4; the rule of PlantCV's `segment_sort` and of root tracing tools
+//! such as RhizoVision Explorer: Seethepalli et al., Plant Phenomics 2021,
+//! doi:10.34133/2021/9834256).
+
+use std::collections::VecDeque;
+
+use super::graph::{NodeKind, SkeletonGraph, path_length};
+
+/// Tunables of [`assemble_branches`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HierarchyOptions {
+    /// At a junction a branch goes on along an edge only if it turns by at most this (degrees).
+    pub max_turn_deg: f64,
+    /// Degrees of turn one unit of `|ln(width ratio)|` counts as, when choosing the continuation.
+    pub width_weight_deg: f64,
+    /// Pixels over which a path's direction at its ends is measured.
+    pub tangent_px: usize,
+}
+
+/// One branch as a pixel path of the analysed image, base first.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TracedBranch {
+    /// 8-connected pixels `[x, y]` from the base (or where it leaves its parent) to the tip.
+    pub pixels: Vec<[u32; 2]>,
+    /// 0 for the piece's stem, parent's + 1 otherwise.
+    pub order: u32,
+    /// Index (in the returned list) of the branch it grows from.
+    pub parent: Option<usize>,
+    /// Which connected piece of the centreline it belongs to (0-based, in the order pieces were
+    /// found).
+    pub piece: usize,
+}
+
+/// Direction from `pixels[0]` over `k` pixels, unit vector (zero for a single pixel).
+fn tangent(pixels: &[[u32; 2]], k: usize) -> (f64, f64) {
+    let a = pixels[0];
+    let b = pixels[k.min(pixels.len() - 1)];
+    let (dx, dy) = (f64::from(b[0]) - f64::from(a[0]), f64::from(b[1]) - f64::from(a[1]));
+    let len = dx.hypot(dy);
+    if len == 0.0 { (0.0, 0.0) } else { (dx / len, dy / len) }
+}
+
+fn mean_width(pixels: &[[u32; 2]], width: &[f32], stride: usize) -> f64 {
+    let sum: f64 = pixels.iter().map(|p| f64::from(width[p[1] as usize * stride + p[0] as usize])).sum();
+    sum / pixels.len().max(1) as f64
+}
+
+struct Walker<'a> {
+    graph: &'a SkeletonGraph,
+    /// Edges at each node: (edge index, whether the node is the edge's `from`).
+    at: Vec<Vec<(usize, bool)>>,
+    width: &'a [f32],
+    stride: usize,
+    options: &'a HierarchyOptions,
+}
+
+impl Walker<'_> {
+    /// Edge `e`'s pixels starting at the end where `from_side` says.
+    fn oriented(&self, e: usize, from_side: bool) -> Vec<[u32; 2]> {
+        let p = &self.graph.edges[e].pixels;
+        if from_side { p.clone() } else { p.iter().rev().copied().collect() }
+    }
+
+    fn far_node(&self, e: usize, from_side: bool) -> usize {
+        let edge = &self.graph.edges[e];
+        if from_side { edge.to } else { edge.from }
+    }
+
+    /// Follows the most collinear continuation from node `start` along `(e, side)`, marking edges in
+    /// `used`; returns the path and the other edges met at its junctions.
+    fn walk(&self, start_edge: (usize, bool), used: &mut [bool]) -> (Vec<[u32; 2]>, Vec<(usize, bool)>) {
+        let (mut e, mut side) = start_edge;
+        let mut path = self.oriented(e, side);
+        let mut side_edges = Vec::new();
+        used[e] = true;
+        loop {
+            let node = self.far_node(e, side);
+            let tail: Vec<[u32; 2]> = path.iter().rev().take(self.options.tangent_px + 1).copied().collect();
+            let (hx, hy) = tangent(&tail, self.options.tangent_px);
+            let heading = (-hx, -hy);
+            let here = mean_width(&tail, self.width, self.stride);
+            let mut best: Option<(f64, usize, bool)> = None;
+            for &(c, c_side) in &self.at[node] {
+                if used[c] {
+                    continue;
+                }
+                let p = self.oriented(c, c_side);
+                let t = tangent(&p, self.options.tangent_px);
+                let turn = (heading.0 * t.0 + heading.1 * t.1).clamp(-1.0, 1.0).acos().to_degrees();
+                let w = mean_width(&p[..p.len().min(self.options.tangent_px + 1)], self.width, self.stride);
+                let score = turn + self.options.width_weight_deg * (w.max(0.5) / here.max(0.5)).ln().abs();
+                if turn <= self.options.max_turn_deg && best.is_none_or(|(s, _, _)| score < s) {
+                    best = Some((score, c, c_side));
+                }
+            }
+            for &(c, c_side) in &self.at[node] {
+                if !used[c] && best.is_none_or(|(_, b, _)| b != c) {
+                    side_edges.push((c, c_side));
+                }
+            }
+            let Some((_, c, c_side)) = best else { break };
+            used[c] = true;
+            path.extend(self.oriented(c, c_side).into_iter().skip(1));
+            (e, side) = (c, c_side);
+        }
+        (path, side_edges)
+    }
+}
+
+/// The branches of every connected piece of `graph`, parents before children. `width` is the
+/// local width at each pixel of the `stride`-wide analysed image. A piece's base is, among its
+/// tips whose continuation path is at least 60 % as long as the longest, the thickest; a piece
+/// without tips (a loop) starts at its widest node.
+pub fn assemble_branches(
+    graph: &SkeletonGraph,
+    width: &[f32],
+    stride: usize,
+    options: &HierarchyOptions,
+) -> Vec<TracedBranch> {
+    let mut at = vec![Vec::new(); graph.nodes.len()];
+    for (k, e) in graph.edges.iter().enumerate() {
+        at[e.from].push((k, true));
+        at[e.to].push((k, false));
+    }
+    let walker = Walker { graph, at, width, stride, options };
+    // Pieces: nodes joined by edges.
+    let mut piece_of = vec![usize::MAX; graph.nodes.len()];
+    let mut pieces: Vec<Vec<usize>> = Vec::new();
+    for start in 0..graph.nodes.len() {
+        if piece_of[start] != usize::MAX || walker.at[start].is_empty() {
+            continue;
+        }
+        let id = pieces.len();
+        let mut members = vec![start];
+        piece_of[start] = id;
+        let mut k = 0;
+        while k < members.len() {
+            let n = members[k];
+            for &(e, side) in &walker.at[n] {
+                let m = walker.far_node(e, side);
+                if piece_of[m] == usize::MAX {
+                    piece_of[m] = id;
+                    members.push(m);
+                }
+            }
+            k += 1;
+        }
+        pieces.push(members);
+    }
+
+    let mut used = vec![false; graph.edges.len()];
+    let mut out: Vec<TracedBranch> = Vec::new();
+    for (piece, members) in pieces.iter().enumerate() {
+        let tips: Vec<usize> = members
+            .iter()
+            .copied()
+            .filter(|&n| graph.nodes[n].kind == NodeKind::Tip && walker.at[n].len() == 1)
+            .collect();
+        let start_edge = if tips.is_empty() {
+            let widest = *members
+                .iter()
+                .max_by(|&&a, &&b| {
+                    let w = |n: usize| mean_width(&graph.nodes[n].pixels, width, stride);
+                    w(a).total_cmp(&w(b))
+                })
+                .expect("a piece has a node");
+            walker.at[widest][0]
+        } else {
+            let trial: Vec<(f64, f64, (usize, bool))> = tips
+                .iter()
+                .map(|&t| {
+                    let first = walker.at[t][0];
+                    let mut scratch = used.clone();
+                    let (path, _) = walker.walk(first, &mut scratch);
+                    let base = &path[..path.len().min(options.tangent_px * 2 + 1)];
+                    (path_length(&path), mean_width(base, width, stride), first)
+                })
+                .collect();
+            let longest = trial.iter().map(|t| t.0).fold(0.0, f64::max);
+            trial
+                .iter()
+                .filter(|t| t.0 >= 0.6 * longest)
+                .max_by(|a, b| a.1.total_cmp(&b.1).then(a.0.total_cmp(&b.0)))
+                .expect("the longest qualifies")
+                .2
+        };
+        let mut queue = VecDeque::from([(start_edge, 0u32, None::<usize>)]);
+        while let Some((edge, order, parent)) = queue.pop_front() {
+            if used[edge.0] {
+                continue;
+            }
+            let (pixels, others) = walker.walk(edge, &mut used);
+            let index = out.len();
+            out.push(TracedBranch { pixels, order, parent, piece });
+            queue.extend(others.into_iter().map(|o| (o, order + 1, Some(index))));
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::graph::build_graph;
+    use super::*;
+    use crate::pipeline::definitions::Mask;
+
+    const OPTIONS: HierarchyOptions = HierarchyOptions { max_turn_deg: 60.0, width_weight_deg: 30.0, tangent_px: 6 };
+
+    #[test]
+    fn a_stem_with_a_side_branch_is_two_branches_the_side_one_its_child() {
+        // A vertical stem (x = 20, y 5..60), thicker at the bottom, and a branch leaving it at y = 30
+        // up and to the right at 45°.
+        let mut m = Mask::new(60, 64);
+        for y in 5..=60 {
+            m.put_pixel(20, y, image::Luma([255]));
+        }
+        for k in 1..=20 {
+            m.put_pixel(20 + k, 30 - k, image::Luma([255]));
+        }
+        let width: Vec<f32> = (0..60 * 64).map(|i| if i / 60 > 40 { 6.0 } else { 3.0 }).collect();
+        let g = build_graph(&m);
+        let b = assemble_branches(&g, &width, 60, &OPTIONS);
+        assert_eq!(b.len(), 2, "{b:?}");
+        assert_eq!((b[0].order, b[0].parent), (0, None));
+        assert_eq!(b[0].pixels[0], [20, 60], "the base is the thick end");
+        assert_eq!(*b[0].pixels.last().unwrap(), [20, 5], "the stem goes straight through the fork");
+        assert_eq!((b[1].order, b[1].parent), (1, Some(0)));
+        assert_eq!(*b[1].pixels.last().unwrap(), [40, 10]);
+    }
+}

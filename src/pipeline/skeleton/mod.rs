@@ -1,0 +1,162 @@
+//! The skeleton model (DESIGN.md §5.4): curved branches and their hierarchy, traced along the
+//! vesselness's centrelines instead of fitted as straight Hough lines.
+//!
+//! Steps, one module each: [`centreline`] (hysteresis mask, thinning, local width) → [`graph`]
+//! (tips, junctions and paths; spurs pruned, gaps bridged) → [`hierarchy`] (a base per piece, the
+//! continuation rule at forks, order and parent) → [`simplify`] (polylines) → [`evidence`] (what is
+//! straight and man-made, or too small, is not a branch). [`trace_branches`] runs them in order.
+
+pub mod centreline;
+pub mod evidence;
+pub mod graph;
+pub mod hierarchy;
+pub mod simplify;
+
+use std::collections::HashMap;
+
+use image::RgbImage;
+
+use super::branches::{Branch, normal_form};
+use super::components::{SizeFilterOptions, remove_small_components};
+use super::definitions::{GrayF32, Mask, Point};
+use centreline::CentrelineOptions;
+use evidence::EvidenceOptions;
+use graph::{GraphOptions, NodeKind, SkeletonGraph};
+use hierarchy::HierarchyOptions;
+
+/// Every tunable of the skeleton model; lengths are pixels of the analysed image.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SkeletonOptions {
+    /// Hysteresis binarisation.
+    pub centreline: CentrelineOptions,
+    /// Spur pruning and gap bridging.
+    pub graph: GraphOptions,
+    /// Continuation at forks.
+    pub hierarchy: HierarchyOptions,
+    /// What is not a branch.
+    pub evidence: EvidenceOptions,
+}
+
+/// Counts over the traced structure (DESIGN.md §4a `structure`, less what the branches give).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct StructureCounts {
+    /// Free ends of the kept branches.
+    pub tips: usize,
+    /// Forks the kept branches meet at.
+    pub junctions: usize,
+}
+
+/// What [`trace_branches`] finds, in the analysed image's pixels.
+#[derive(Debug, Clone)]
+pub struct Traced {
+    /// The branches, parents before children; by order, then length along the path, descending.
+    pub branches: Vec<Branch>,
+    /// Tips and junctions of the kept branches.
+    pub counts: StructureCounts,
+    /// The one-pixel centreline after pruning and bridging.
+    pub centreline: Mask,
+    /// Its graph.
+    pub graph: SkeletonGraph,
+}
+
+/// Traces the branches of `photo` (the analysed image) from its `vesselness`, binarised at `level`
+/// (the strong threshold of the hysteresis), whose pieces smaller than `size_filter` allows are
+/// dropped first.
+pub fn trace_branches(
+    photo: &RgbImage,
+    vesselness: &GrayF32,
+    level: f32,
+    size_filter: &SizeFilterOptions,
+    options: &SkeletonOptions,
+) -> Traced {
+    let stride = vesselness.width() as usize;
+    let mask =
+        remove_small_components(&centreline::hysteresis_mask(vesselness, level, &options.centreline), size_filter);
+    let width: Vec<f32> = centreline::distance_to_background(&mask).iter().map(|&d| (2.0 * d - 1.0).max(1.0)).collect();
+    let thin = centreline::thin(&mask);
+    let pruned = graph::prune_spurs(&thin, &width, &options.graph);
+    let bridged = graph::bridge_gaps(&pruned, &options.graph);
+    let graph = graph::build_graph(&bridged);
+    let traced = hierarchy::assemble_branches(&graph, &width, stride, &options.hierarchy);
+
+    let ev = &options.evidence;
+    let polylines: Vec<Vec<Point>> = traced
+        .iter()
+        .map(|t| {
+            let points: Vec<Point> = t.pixels.iter().map(|p| Point::new(f64::from(p[0]), f64::from(p[1]))).collect();
+            simplify::simplify(&simplify::smooth(&points, 2), 1.0)
+        })
+        .collect();
+    let length = |k: usize| graph::path_length(&traced[k].pixels);
+    let mut keep: Vec<bool> = (0..traced.len())
+        .map(|k| length(k) >= ev.min_branch_px && !evidence::is_man_made(&polylines[k], photo, ev))
+        .collect();
+
+    // The nearest kept ancestor of each branch, and its order among the kept.
+    let mut parent: Vec<Option<usize>> = vec![None; traced.len()];
+    let mut order = vec![0u32; traced.len()];
+    let mut root: Vec<usize> = (0..traced.len()).collect();
+    for k in 0..traced.len() {
+        let mut p = traced[k].parent;
+        while let Some(q) = p {
+            if keep[q] {
+                break;
+            }
+            p = traced[q].parent;
+        }
+        parent[k] = p;
+        order[k] = p.map_or(0, |q| order[q] + 1);
+        root[k] = p.map_or(k, |q| root[q]);
+    }
+    // Trees of kept branches with little centreline in all are clutter.
+    let mut tree_length: HashMap<usize, f64> = HashMap::new();
+    for k in (0..traced.len()).filter(|&k| keep[k]) {
+        *tree_length.entry(root[k]).or_default() += length(k);
+    }
+    for k in 0..traced.len() {
+        keep[k] = keep[k] && tree_length[&root[k]] >= ev.min_piece_px;
+    }
+    let mut kept: Vec<usize> = (0..traced.len()).filter(|&k| keep[k]).collect();
+    kept.sort_by(|&a, &b| order[a].cmp(&order[b]).then(length(b).total_cmp(&length(a))).then(a.cmp(&b)));
+    let position: HashMap<usize, usize> = kept.iter().enumerate().map(|(i, &k)| (k, i)).collect();
+    let branches = kept
+        .iter()
+        .map(|&k| {
+            let polyline = polylines[k].clone();
+            let (start, end) = (polyline[0], polyline[polyline.len() - 1]);
+            let (theta_deg, rho_px) = normal_form(start, end).unwrap_or((0.0, 0.0));
+            let pixels = &traced[k].pixels;
+            let mean_width =
+                pixels.iter().map(|p| f64::from(width[p[1] as usize * stride + p[0] as usize])).sum::<f64>()
+                    / pixels.len() as f64;
+            Branch {
+                theta_deg,
+                rho_px,
+                start,
+                end,
+                votes: pixels.len() as u32,
+                polyline,
+                width_px: Some(mean_width),
+                order: Some(order[k]),
+                parent: parent[k].map(|q| position[&q]),
+            }
+        })
+        .collect();
+
+    let node_at: HashMap<[u32; 2], usize> =
+        graph.nodes.iter().enumerate().flat_map(|(n, node)| node.pixels.iter().map(move |&p| (p, n))).collect();
+    let mut tips = std::collections::HashSet::new();
+    let mut junctions = std::collections::HashSet::new();
+    for &k in &kept {
+        let pixels = &traced[k].pixels;
+        for p in [pixels[0], pixels[pixels.len() - 1]] {
+            match node_at.get(&p).map(|&n| (n, graph.nodes[n].kind)) {
+                Some((n, NodeKind::Tip)) => tips.insert(n),
+                Some((n, NodeKind::Junction)) => junctions.insert(n),
+                _ => false,
+            };
+        }
+    }
+    let counts = StructureCounts { tips: tips.len(), junctions: junctions.len() };
+    Traced { branches, counts, centreline: bridged, graph }
+}

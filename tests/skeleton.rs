@@ -1,0 +1,157 @@
+//! The skeleton model (DESIGN.md §5.4) on rendered scenes: an arc, a Y, a wire on a post, and the
+//! same tree at 12 MP and at 384×512.
+
+use image::{Rgb, RgbImage};
+use plantbranch::params::{RawValue, options_from_pairs};
+use plantbranch::pipeline::definitions::Point;
+use plantbranch::pipeline::{Analysis, Options, analyze};
+
+const SKY: Rgb<u8> = Rgb([205, 210, 215]);
+const BARK: Rgb<u8> = Rgb([105, 75, 45]);
+
+/// Paints the polyline `points` `width` pixels wide.
+fn paint(photo: &mut RgbImage, points: &[(f64, f64)], width: f64, colour: Rgb<u8>) {
+    let half = width / 2.0;
+    for w in points.windows(2) {
+        let (a, b) = (Point::new(w[0].0, w[0].1), Point::new(w[1].0, w[1].1));
+        let (x0, x1) = ((a.x.min(b.x) - half).floor().max(0.0) as u32, (a.x.max(b.x) + half).ceil() as u32);
+        let (y0, y1) = ((a.y.min(b.y) - half).floor().max(0.0) as u32, (a.y.max(b.y) + half).ceil() as u32);
+        for y in y0..=y1.min(photo.height() - 1) {
+            for x in x0..=x1.min(photo.width() - 1) {
+                if Point::new(f64::from(x), f64::from(y)).distance_to_segment(a, b) <= half {
+                    photo.put_pixel(x, y, colour);
+                }
+            }
+        }
+    }
+}
+
+fn skeleton_options() -> Options {
+    options_from_pairs([("model", RawValue::Text("skeleton"))]).unwrap()
+}
+
+fn arc_points(centre: (f64, f64), radius: f64, from_deg: f64, to_deg: f64) -> Vec<(f64, f64)> {
+    (0..=120)
+        .map(|k| {
+            let t = (from_deg + (to_deg - from_deg) * f64::from(k) / 120.0).to_radians();
+            (centre.0 + radius * t.cos(), centre.1 + radius * t.sin())
+        })
+        .collect()
+}
+
+fn path_length(points: &[Point]) -> f64 {
+    points.windows(2).map(|w| w[0].distance(w[1])).sum()
+}
+
+#[test]
+fn a_rendered_arc_is_one_branch_along_it() {
+    let mut photo = RgbImage::from_pixel(384, 512, SKY);
+    let (centre, radius) = ((-100.0, 256.0), 380.0);
+    let arc = arc_points(centre, radius, -38.0, 38.0);
+    paint(&mut photo, &arc, 5.0, BARK);
+    let analysis = analyze(&photo, &skeleton_options()).unwrap();
+    assert_eq!(analysis.branches.len(), 1, "{:#?}", analysis.branches);
+    let b = &analysis.branches[0];
+    let off = |p: &Point| ((p.x - centre.0).hypot(p.y - centre.1) - radius).abs();
+    assert!(b.polyline.iter().all(|p| off(p) <= 2.0), "{:?}", b.polyline);
+    for w in b.polyline.windows(2) {
+        let mid = Point::new((w[0].x + w[1].x) / 2.0, (w[0].y + w[1].y) / 2.0);
+        assert!(off(&mid) <= 2.0, "segment {w:?} leaves the arc by {}", off(&mid));
+    }
+    let arc_length = radius * 76f64.to_radians();
+    assert!(b.path_length_px() >= 0.85 * arc_length, "{} of {arc_length}", b.path_length_px());
+    assert!(b.polyline.len() >= 4, "a curve, not a chord: {:?}", b.polyline);
+    assert_eq!((b.order, b.parent), (Some(0), None));
+    let w = b.width_px.expect("the skeleton model measures width");
+    assert!((3.0..=8.0).contains(&w), "width {w}");
+}
+
+/// A stem thick at its base (the bottom), forking at (192, 250) into a continuation that keeps its
+/// direction and a side branch.
+fn y_scene(scale: f64) -> RgbImage {
+    let s = |p: (f64, f64)| (p.0 * scale, p.1 * scale);
+    let mut photo = RgbImage::from_pixel((384.0 * scale) as u32, (512.0 * scale) as u32, SKY);
+    paint(&mut photo, &[s((192.0, 490.0)), s((192.0, 250.0))], 9.0 * scale, BARK);
+    paint(&mut photo, &[s((192.0, 250.0)), s((205.0, 140.0)), s((230.0, 40.0))], 6.0 * scale, BARK);
+    paint(&mut photo, &[s((192.0, 250.0)), s((140.0, 180.0)), s((80.0, 130.0))], 5.0 * scale, BARK);
+    photo
+}
+
+fn assert_y(analysis: &Analysis, scale: f64) {
+    let b = &analysis.branches;
+    assert_eq!(b.len(), 2, "{b:#?}");
+    assert_eq!((b[0].order, b[0].parent), (Some(0), None));
+    assert_eq!((b[1].order, b[1].parent), (Some(1), Some(0)));
+    let near = |p: Point, x: f64, y: f64| p.distance(Point::new(x * scale, y * scale)) <= 12.0 * scale;
+    assert!(near(b[0].start, 192.0, 490.0), "the stem's base is at the bottom: {:?}", b[0].start);
+    assert!(near(b[0].end, 230.0, 40.0), "the stem goes on along the collinear arm: {:?}", b[0].end);
+    assert!(near(b[1].start, 192.0, 250.0), "the side branch starts at the fork: {:?}", b[1].start);
+    assert!(near(b[1].end, 80.0, 130.0), "{:?}", b[1].end);
+}
+
+#[test]
+fn a_y_is_two_branches_the_second_grows_from_the_first() {
+    let analysis = analyze(&y_scene(1.0), &skeleton_options()).unwrap();
+    assert_y(&analysis, 1.0);
+    assert_eq!((analysis.structure.tips, analysis.structure.junctions), (3, 1));
+}
+
+#[test]
+fn a_wire_on_a_post_is_not_a_plant() {
+    let mut photo = RgbImage::from_pixel(384, 512, SKY);
+    paint(&mut photo, &[(192.0, 511.0), (192.0, 100.0)], 10.0, Rgb([128, 128, 128]));
+    paint(&mut photo, &[(0.0, 100.0), (383.0, 104.0)], 2.0, Rgb([70, 70, 70]));
+    let analysis = analyze(&photo, &skeleton_options()).unwrap();
+    assert!(analysis.branches.is_empty(), "{:#?}", analysis.branches);
+}
+
+#[test]
+fn the_same_tree_at_12_mp_and_at_384x512_gives_the_same_branches() {
+    let scale = 3000.0 / 384.0;
+    let (big, small) = (y_scene(scale), y_scene(1.0));
+    assert_eq!(big.dimensions(), (3000, 4000));
+    let options = skeleton_options();
+    let (a, b) = (analyze(&big, &options).unwrap(), analyze(&small, &options).unwrap());
+    assert_y(&a, scale);
+    assert_y(&b, 1.0);
+    let tolerance = 0.02 * 3000f64.hypot(4000.0);
+    for (x, y) in a.branches.iter().zip(&b.branches) {
+        let up = |p: Point| Point::new((p.x + 0.5) * scale - 0.5, (p.y + 0.5) * scale - 0.5);
+        assert!(x.start.distance(up(y.start)) <= tolerance && x.end.distance(up(y.end)) <= tolerance);
+        let ratio = x.path_length_px() / (y.path_length_px() * scale);
+        assert!((0.95..=1.05).contains(&ratio), "path lengths {} vs {}", x.path_length_px(), y.path_length_px());
+    }
+}
+
+#[test]
+fn every_branch_of_every_model_carries_the_structure_fields() {
+    let photo = y_scene(1.0);
+    for model in ["lines", "skeleton"] {
+        for preset in ["paper", "default"] {
+            let options =
+                options_from_pairs([("preset", RawValue::Text(preset)), ("model", RawValue::Text(model))]).unwrap();
+            let analysis = analyze(&photo, &options).unwrap();
+            assert!(!analysis.branches.is_empty(), "{model} {preset}");
+            for (k, b) in analysis.branches.iter().enumerate() {
+                assert!(b.polyline.len() >= 2, "{model} {preset}: {b:?}");
+                assert_eq!((b.polyline[0], *b.polyline.last().unwrap()), (b.start, b.end));
+                assert!(b.path_length_px() >= b.length_px() - 1e-9);
+                if model == "lines" {
+                    assert_eq!(b.polyline.len(), 2);
+                    assert_eq!((b.width_px, b.order, b.parent), (None, None, None));
+                } else {
+                    assert!(b.width_px.is_some_and(|w| w > 0.0));
+                    let order = b.order.expect("an order");
+                    match b.parent {
+                        None => assert_eq!(order, 0),
+                        Some(p) => {
+                            assert!(p < k, "parents come first");
+                            assert_eq!(analysis.branches[p].order, Some(order - 1));
+                        }
+                    }
+                }
+            }
+            assert!((path_length(&analysis.branches[0].polyline) - analysis.branches[0].path_length_px()).abs() < 1e-9);
+        }
+    }
+}
