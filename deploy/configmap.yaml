@@ -15,6 +15,8 @@ data:
   PLANTBRANCH_BODY_TIMEOUT_MS: "60000"
   # Request headers within this (also how long a kept-alive connection may stay idle).
   PLANTBRANCH_HEADER_TIMEOUT_MS: "10000"
+  # Connections served at once; one beyond is closed unread (the Service retries another pod).
+  PLANTBRANCH_MAX_CONNECTIONS: "256"
   PLANTBRANCH_LOG_FORMAT: "json"
   # Comma-separated exact origins (https://dash.example.org) or "*"; empty: no CORS headers.
   PLANTBRANCH_CORS_ORIGINS: ""

@@ -53,6 +53,13 @@ pub struct ServeArgs {
     #[arg(long, env = "PLANTBRANCH_HEADER_TIMEOUT_MS", default_value_t = 10_000,
           value_parser = clap::value_parser!(u64).range(1..))]
     pub header_timeout_ms: u64,
+    /// Most connections served at once. A connection beyond it is refused: closed as soon as it is
+    /// accepted, before anything of it is read (a load balancer retries it elsewhere; the page's
+    /// queue retries with backoff). Each open connection may hold up to ~400 KiB of hyper's read
+    /// buffer, so this bounds that memory too.
+    #[arg(long, env = "PLANTBRANCH_MAX_CONNECTIONS", default_value_t = 256,
+          value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    pub max_connections: u32,
     /// Log line format: `text` for people, `json` for log collectors. Filter with `RUST_LOG`.
     #[arg(long, env = "PLANTBRANCH_LOG_FORMAT", value_enum, default_value_t = LogFormat::Text)]
     pub log_format: LogFormat,
@@ -186,6 +193,8 @@ pub struct Config {
 pub struct ServerConfig {
     /// Listening address; port 0 picks a free port.
     pub addr: SocketAddr,
+    /// Most connections served at once; more are refused (closed unread).
+    pub max_connections: usize,
 }
 
 /// Per-request limits.
@@ -230,7 +239,7 @@ impl From<ServeArgs> for Config {
         };
         let queue = args.queue.map_or(2 * workers, |q| q as usize);
         Config {
-            server: ServerConfig { addr: args.addr },
+            server: ServerConfig { addr: args.addr, max_connections: args.max_connections as usize },
             limits: LimitsConfig {
                 max_body_bytes: args.max_body_bytes,
                 max_pixels: args.max_pixels,
@@ -259,6 +268,7 @@ impl Default for Config {
             timeout_ms: 30_000,
             body_timeout_ms: 60_000,
             header_timeout_ms: 10_000,
+            max_connections: 256,
             log_format: LogFormat::Text,
             cors_origins: CorsOrigins::Disabled,
             api_keys: ApiKeys::default(),
@@ -287,6 +297,7 @@ mod tests {
             assert_eq!(parsed, default);
         }
         assert_eq!(default.server.addr.to_string(), "0.0.0.0:8080");
+        assert_eq!(default.server.max_connections, 256);
         assert_eq!(default.limits.max_body_bytes, 20 << 20);
         assert_eq!(default.limits.max_pixels, 40_000_000);
         assert_eq!(default.limits.timeout, Duration::from_secs(30));
@@ -316,6 +327,8 @@ mod tests {
             "300",
             "--log-format",
             "json",
+            "--max-connections",
+            "7",
         ]);
         let c = Config::from(args.serve);
         assert_eq!(c.pool, PoolConfig { workers: 3, queue: 0, admission_wait: Duration::ZERO });
@@ -323,6 +336,8 @@ mod tests {
         assert_eq!(c.limits.body_timeout, Duration::from_millis(250));
         assert_eq!(c.limits.header_timeout, Duration::from_millis(300));
         assert_eq!(c.log.format, LogFormat::Json);
+        assert_eq!(c.server.max_connections, 7);
+        assert!(Probe::try_parse_from(["plantbranch", "--max-connections", "0"]).is_err());
         assert!(Probe::try_parse_from(["plantbranch", "--workers", "0"]).is_err());
         assert!(Probe::try_parse_from(["plantbranch", "--body-timeout-ms", "0"]).is_err());
         assert!(Probe::try_parse_from(["plantbranch", "--header-timeout-ms", "0"]).is_err());

@@ -14,6 +14,7 @@
 use std::future::Future;
 use std::net::SocketAddr;
 use std::pin::pin;
+use std::sync::Arc;
 use std::time::Duration;
 
 use axum::Router;
@@ -23,11 +24,12 @@ use hyper::body::Incoming;
 use hyper_util::rt::{TokioIo, TokioTimer};
 use hyper_util::service::TowerToHyperService;
 use tokio::net::TcpListener;
-use tokio::sync::watch;
+use tokio::sync::{OwnedSemaphorePermit, Semaphore, watch};
 use tower::ServiceExt;
 
 use crate::config::Config;
 use crate::http::{self, state::AppState};
+use crate::telemetry::Metrics;
 
 /// A bound, not yet running service.
 #[derive(Debug)]
@@ -91,6 +93,7 @@ pub async fn run(
         timeout_ms = config.limits.timeout.as_millis() as u64,
         body_timeout_ms = config.limits.body_timeout.as_millis() as u64,
         header_timeout_ms = config.limits.header_timeout.as_millis() as u64,
+        max_connections = config.server.max_connections,
         api_keys = if config.api_keys.is_enabled() { "required" } else { "off" },
         cors = ?config.cors,
         "listening"
@@ -106,8 +109,12 @@ pub async fn run(
         }
     });
     let draining = state.clone();
-    let header_timeout = config.limits.header_timeout;
-    serve_connections(listener, http::app(state), header_timeout, async move {
+    let bounds = ConnectionBounds {
+        header_timeout: config.limits.header_timeout,
+        max_connections: config.server.max_connections,
+        metrics: state.metrics_handle(),
+    };
+    serve_connections(listener, http::app(state), bounds, async move {
         shutdown.await;
         draining.start_draining();
         tracing::info!("shutting down: finishing in-flight requests");
@@ -118,17 +125,31 @@ pub async fn run(
     Ok(())
 }
 
+/// What bounds each connection and their number.
+struct ConnectionBounds {
+    /// Each request's headers within this (the idle wait between requests included).
+    header_timeout: Duration,
+    /// Most connections served at once.
+    max_connections: usize,
+    /// Where connections open and refused are counted.
+    metrics: Arc<Metrics>,
+}
+
 /// Accepts connections on `listener` and serves `app` on each (HTTP/1.1, keep-alive, each
-/// request's headers within `header_timeout`) until `shutdown` completes; then stops accepting,
-/// lets every connection finish the request it is in, and returns once all have closed. Accept
-/// errors are handled as `axum::serve` does (its `Listener` impl: retried, after a pause when
-/// the process is out of file descriptors).
+/// request's headers within `bounds.header_timeout`) until `shutdown` completes; then stops
+/// accepting, lets every connection finish the request it is in, and returns once all have closed.
+/// A connection accepted while `bounds.max_connections` are open is closed at once, unread, and
+/// counted as refused (waiting for a slot instead would hold it, and its client, for as long as the
+/// slowest open connection lasts). Accept errors are handled as `axum::serve` does (its `Listener`
+/// impl: retried, after a pause when the process is out of file descriptors).
 async fn serve_connections(
     mut listener: TcpListener,
     app: Router,
-    header_timeout: Duration,
+    bounds: ConnectionBounds,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) {
+    let ConnectionBounds { header_timeout, max_connections, metrics } = bounds;
+    let slots = Arc::new(Semaphore::new(max_connections));
     // Dropping `stop_rx` tells every connection to shut down; `closed_tx.closed()` completes when
     // the last connection has dropped its receiver.
     let (stop_tx, stop_rx) = watch::channel(());
@@ -142,6 +163,13 @@ async fn serve_connections(
             accepted = Listener::accept(&mut listener) => accepted,
             () = stop_tx.closed() => break,
         };
+        let Ok(slot) = slots.clone().try_acquire_owned() else {
+            metrics.connection_refused();
+            tracing::debug!(%remote, max_connections, "connection refused: every connection slot is taken");
+            drop(stream);
+            continue;
+        };
+        let open = OpenConnection::new(slot, metrics.clone());
         let service =
             TowerToHyperService::new(app.clone().map_request(|req: hyper::Request<Incoming>| req.map(Body::new)));
         let (stop_tx, closed_rx) = (stop_tx.clone(), closed_rx.clone());
@@ -166,11 +194,32 @@ async fn serve_connections(
                 }
             }
             drop(closed_rx);
+            drop(open);
         });
     }
     drop(closed_rx);
     drop(listener);
     closed_tx.closed().await;
+}
+
+/// A served connection: its slot, and the `plantbranch_connections_open` gauge counting it until
+/// dropped.
+struct OpenConnection {
+    _slot: OwnedSemaphorePermit,
+    metrics: Arc<Metrics>,
+}
+
+impl OpenConnection {
+    fn new(slot: OwnedSemaphorePermit, metrics: Arc<Metrics>) -> OpenConnection {
+        metrics.connection_opened();
+        OpenConnection { _slot: slot, metrics }
+    }
+}
+
+impl Drop for OpenConnection {
+    fn drop(&mut self) {
+        self.metrics.connection_closed();
+    }
 }
 
 /// Completes on SIGTERM (Kubernetes, `docker stop`) or SIGINT (Ctrl-C).

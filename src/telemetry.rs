@@ -96,6 +96,13 @@ impl Metrics {
                 "Requests waiting for an analysis slot (up to the admission wait)"
             );
             describe_counter!("plantbranch_rejected_total", "Requests refused, by reason");
+            describe_gauge!("plantbranch_connections_open", "Connections being served");
+            describe_counter!(
+                "plantbranch_connections_refused_total",
+                "Connections closed unread because --max-connections were open"
+            );
+            gauge!("plantbranch_connections_open").set(0.0);
+            counter!("plantbranch_connections_refused_total").increment(0);
             gauge!("plantbranch_queue_depth").set(0.0);
             gauge!("plantbranch_admission_waiting").set(0.0);
             // Every reason from the start, so rates work before the first refusal.
@@ -154,6 +161,21 @@ impl Metrics {
     /// One request stopped waiting for a slot: it got one, its wait ran out, or its client left.
     pub fn admission_wait_ended(&self) {
         metrics::with_local_recorder(&self.recorder, || gauge!("plantbranch_admission_waiting").decrement(1.0));
+    }
+
+    /// One more connection is served.
+    pub fn connection_opened(&self) {
+        metrics::with_local_recorder(&self.recorder, || gauge!("plantbranch_connections_open").increment(1.0));
+    }
+
+    /// One served connection has closed.
+    pub fn connection_closed(&self) {
+        metrics::with_local_recorder(&self.recorder, || gauge!("plantbranch_connections_open").decrement(1.0));
+    }
+
+    /// Counts one connection refused at the connection bound.
+    pub fn connection_refused(&self) {
+        metrics::with_local_recorder(&self.recorder, || counter!("plantbranch_connections_refused_total").increment(1));
     }
 
     /// Counts one refused request.

@@ -65,8 +65,13 @@ fn bad_input_exits_non_zero_with_one_line() {
     let dir = scratch("cli-errors");
     let text = dir.join("notes.jpg");
     std::fs::write(&text, "not a photo").unwrap();
+    // A photo cut off at 30 % of its bytes: the decoder would fill the rest with grey.
+    let cut = dir.join("cut.jpg");
+    let whole = std::fs::read(fixture("original_img.jpg")).unwrap();
+    std::fs::write(&cut, &whole[..whole.len() * 3 / 10]).unwrap();
     let cases: Vec<(Vec<String>, &str)> = vec![
         (vec!["analyze".into(), dir.join("missing.jpg").display().to_string()], "cannot read"),
+        (vec!["analyze".into(), cut.display().to_string()], "truncated"),
         (vec!["analyze".into(), text.display().to_string()], "not a recognised image"),
         (
             vec!["analyze".into(), fixture("original_img.jpg").display().to_string(), "--set".into(), "beta=0".into()],

@@ -41,7 +41,7 @@ pub struct Problem {
 pub enum ApiError {
     /// A parameter is unknown, malformed or out of range (the detail names it and the range).
     InvalidParameter(String),
-    /// The request is malformed otherwise (multipart framing, too many parts, an unknown part).
+    /// The request is malformed otherwise (multipart framing, too many parts, no `image` part).
     InvalidRequest(String),
     /// API keys are configured and the request has no valid `Authorization: Bearer <key>`.
     Unauthorized(String),
@@ -52,8 +52,10 @@ pub enum ApiError {
     },
     /// The body did not arrive within the body timeout; the connection is closed.
     RequestTimeout(String),
-    /// Not an image content type, no `image` part, or bytes that are no supported image.
+    /// Not an image content type, or bytes that are no supported image.
     UnsupportedMediaType(String),
+    /// The image's bytes end early (an upload cut off on its way): refused, never analysed.
+    TruncatedImage(String),
     /// No representation the `Accept` header allows.
     NotAcceptable(String),
     /// More pixels than allowed, checked from the header.
@@ -85,7 +87,7 @@ impl ApiError {
             ApiError::Unauthorized(_) => StatusCode::UNAUTHORIZED,
             ApiError::RequestTimeout(_) => StatusCode::REQUEST_TIMEOUT,
             ApiError::BodyTooLarge { .. } => StatusCode::PAYLOAD_TOO_LARGE,
-            ApiError::UnsupportedMediaType(_) => StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            ApiError::UnsupportedMediaType(_) | ApiError::TruncatedImage(_) => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             ApiError::NotAcceptable(_) => StatusCode::NOT_ACCEPTABLE,
             ApiError::ImageTooLarge(_) | ApiError::ImageTooSmall(_) => StatusCode::UNPROCESSABLE_ENTITY,
             ApiError::Overloaded { .. } | ApiError::NotReady(_) => StatusCode::SERVICE_UNAVAILABLE,
@@ -105,6 +107,7 @@ impl ApiError {
             ApiError::RequestTimeout(_) => ("request-timeout", "Request timeout"),
             ApiError::BodyTooLarge { .. } => ("body-too-large", "Request body too large"),
             ApiError::UnsupportedMediaType(_) => ("unsupported-media-type", "Unsupported media type"),
+            ApiError::TruncatedImage(_) => ("truncated-image", "Truncated image"),
             ApiError::NotAcceptable(_) => ("not-acceptable", "Not acceptable"),
             ApiError::ImageTooLarge(_) => ("image-too-large", "Image too large"),
             ApiError::ImageTooSmall(_) => ("image-too-small", "Image too small"),
@@ -124,6 +127,7 @@ impl ApiError {
             | ApiError::Unauthorized(d)
             | ApiError::RequestTimeout(d)
             | ApiError::UnsupportedMediaType(d)
+            | ApiError::TruncatedImage(d)
             | ApiError::NotAcceptable(d)
             | ApiError::ImageTooLarge(d)
             | ApiError::ImageTooSmall(d)
@@ -175,6 +179,7 @@ impl From<PipelineError> for ApiError {
             PipelineError::UnsupportedFormat(_) | PipelineError::Undecodable(_) => {
                 ApiError::UnsupportedMediaType(detail)
             }
+            PipelineError::Truncated(_) => ApiError::TruncatedImage(detail),
             PipelineError::TooLarge { .. } => ApiError::ImageTooLarge(detail),
             PipelineError::TooSmall { .. } => ApiError::ImageTooSmall(detail),
             // Only a timeout (or a client that left and reads no answer) cancels a job.

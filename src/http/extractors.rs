@@ -152,13 +152,14 @@ async fn read_multipart(req: Request, max_body_bytes: usize) -> Result<(Bytes, O
         .await
         .map_err(|e| ApiError::InvalidRequest(format!("the multipart body is malformed: {}", e.body_text())))?;
     let (mut image, mut params) = (None, None);
-    let mut parts = 0;
+    // The names of the parts, as sent, for the error that there is no `image` among them.
+    let mut names: Vec<String> = Vec::new();
     while let Some(field) = multipart.next_field().await.map_err(multipart_error)? {
-        parts += 1;
-        if parts > MAX_PARTS {
+        if names.len() == MAX_PARTS {
             return Err(ApiError::InvalidRequest(format!("more than {MAX_PARTS} multipart parts")));
         }
         let name = field.name().unwrap_or_default().to_string();
+        names.push(name.clone());
         match name.as_str() {
             "image" if image.is_some() => return Err(ApiError::InvalidRequest("more than one `image` part".into())),
             "params" if params.is_some() => return Err(ApiError::InvalidRequest("more than one `params` part".into())),
@@ -176,12 +177,27 @@ async fn read_multipart(req: Request, max_body_bytes: usize) -> Result<(Bytes, O
             _ => {}
         }
     }
-    let image = image.ok_or_else(|| {
-        ApiError::UnsupportedMediaType(
-            "the multipart body has no `image` part; send the photo in a part named `image`".into(),
-        )
-    })?;
+    let image = image.ok_or_else(|| ApiError::InvalidRequest(missing_image_detail(&names)))?;
     Ok((image, params))
+}
+
+/// The detail of a multipart body without an `image` part: the parts it had, by name.
+fn missing_image_detail(names: &[String]) -> String {
+    let sent = if names.is_empty() {
+        "it has no parts".to_string()
+    } else {
+        let listed: Vec<String> = names
+            .iter()
+            .map(|n| match n.chars().count() {
+                0 => "one without a name".to_string(),
+                // A name is the client's text: escaped, and cut to a readable length.
+                1..=64 => format!("`{}`", n.escape_debug()),
+                _ => format!("`{}…`", n.chars().take(64).collect::<String>().escape_debug()),
+            })
+            .collect();
+        format!("it has {} part{}: {}", names.len(), if names.len() == 1 { "" } else { "s" }, listed.join(", "))
+    };
+    format!("the multipart body has no `image` part ({sent}); send the photo in a part named `image`")
 }
 
 #[cfg(test)]
@@ -194,6 +210,14 @@ mod tests {
         let mut h = HeaderMap::new();
         h.insert(header::ACCEPT, HeaderValue::from_str(v).unwrap());
         negotiate(&h)
+    }
+
+    #[test]
+    fn missing_image_names_the_parts_sent() {
+        let names = |v: &[&str]| missing_image_detail(&v.iter().map(|s| s.to_string()).collect::<Vec<_>>());
+        assert!(names(&["file"]).contains("1 part: `file`"), "{}", names(&["file"]));
+        assert!(names(&["file", "params", ""]).contains("3 parts: `file`, `params`, one without a name"));
+        assert!(names(&[]).contains("no parts"));
     }
 
     #[test]

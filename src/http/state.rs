@@ -63,6 +63,11 @@ impl AppState {
         &self.inner.metrics
     }
 
+    /// The metrics registry, shared (for tasks that outlive a borrow of the state).
+    pub fn metrics_handle(&self) -> Arc<Metrics> {
+        self.inner.metrics.clone()
+    }
+
     /// Marks the service as shutting down: readiness answers 503 from now on.
     pub fn start_draining(&self) {
         self.inner.draining.store(true, Ordering::SeqCst);

@@ -84,6 +84,63 @@ pub fn decode_image_scaled(
     limits: &DecodeLimits,
     min_long_side_px: u32,
 ) -> Result<DecodedImage, PipelineError> {
+    let (reader, format) = open_whole(bytes)?;
+    let mut decoder = reader.into_decoder().map_err(decode_error)?;
+    let (width, height) = decoder.dimensions();
+    check_size(width, height, limits)?;
+    let pixels = u64::from(width) * u64::from(height);
+    if format == ImageFormat::Jpeg
+        && let Some(eighths) = jpeg_scale_eighths(width, height, min_long_side_px)
+        && let Some(decoded) = decode_jpeg_scaled(bytes, pixels, eighths)?
+    {
+        return Ok(decoded);
+    }
+    let mut decoder_limits = Limits::default();
+    decoder_limits.max_image_width = Some(width);
+    decoder_limits.max_image_height = Some(height);
+    // 16 bytes a pixel covers 16-bit RGBA plus the RGB copy; decoders must not allocate beyond it.
+    decoder_limits.max_alloc = Some(pixels.saturating_mul(16).max(1 << 20));
+    decoder.set_limits(decoder_limits).map_err(decode_error)?;
+    let orientation = decoder.orientation().map_err(decode_error)?;
+    let mut image = DynamicImage::from_decoder(decoder).map_err(decode_error)?;
+    image.apply_orientation(orientation);
+    let rgb = image.into_rgb8();
+    Ok(DecodedImage { width: rgb.width(), height: rgb.height(), rgb, orientation: orientation.to_exif(), format })
+}
+
+/// What an upload's header says, read without decoding a pixel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ImageHeader {
+    /// The sniffed format.
+    pub format: ImageFormat,
+    /// Width as stored (before EXIF orientation), pixels.
+    pub width: u32,
+    /// Height as stored, pixels.
+    pub height: u32,
+}
+
+impl ImageHeader {
+    /// Width × height.
+    pub fn pixels(&self) -> u64 {
+        u64::from(self.width) * u64::from(self.height)
+    }
+}
+
+/// Reads the format and size of `bytes` from the header, with the checks [`decode_image`] makes
+/// before it allocates (format, truncation, the pixel limit, the smallest side), so that a caller
+/// can weigh the decode before running it.
+pub fn read_header(bytes: &[u8], limits: &DecodeLimits) -> Result<ImageHeader, PipelineError> {
+    let (reader, format) = open_whole(bytes)?;
+    let (width, height) = reader.into_decoder().map_err(decode_error)?.dimensions();
+    check_size(width, height, limits)?;
+    Ok(ImageHeader { format, width, height })
+}
+
+/// A reader of an upload held in memory.
+type Reader<'a> = ImageReader<Cursor<&'a [u8]>>;
+
+/// A reader of `bytes` and their format, when it is a supported one and the bytes are whole.
+fn open_whole(bytes: &[u8]) -> Result<(Reader<'_>, ImageFormat), PipelineError> {
     let reader = ImageReader::new(Cursor::new(bytes))
         .with_guessed_format()
         .map_err(|e| PipelineError::Undecodable(e.to_string()))?;
@@ -96,8 +153,12 @@ pub fn decode_image_scaled(
         }
         None => return Err(PipelineError::UnsupportedFormat(unknown_format_hint(bytes))),
     };
-    let mut decoder = reader.into_decoder().map_err(|e| PipelineError::Undecodable(e.to_string()))?;
-    let (width, height) = decoder.dimensions();
+    check_complete(bytes, format)?;
+    Ok((reader, format))
+}
+
+/// The pixel limit and the smallest side.
+fn check_size(width: u32, height: u32, limits: &DecodeLimits) -> Result<(), PipelineError> {
     let pixels = u64::from(width) * u64::from(height);
     if pixels > limits.max_pixels {
         return Err(PipelineError::TooLarge {
@@ -109,23 +170,7 @@ pub fn decode_image_scaled(
     if width < MIN_SIDE_PX || height < MIN_SIDE_PX {
         return Err(PipelineError::TooSmall { width, height, min_side: MIN_SIDE_PX });
     }
-    if format == ImageFormat::Jpeg
-        && let Some(eighths) = jpeg_scale_eighths(width, height, min_long_side_px)
-        && let Some(decoded) = decode_jpeg_scaled(bytes, pixels, eighths)?
-    {
-        return Ok(decoded);
-    }
-    let mut decoder_limits = Limits::default();
-    decoder_limits.max_image_width = Some(width);
-    decoder_limits.max_image_height = Some(height);
-    // 16 bytes a pixel covers 16-bit RGBA plus the RGB copy; decoders must not allocate beyond it.
-    decoder_limits.max_alloc = Some(pixels.saturating_mul(16).max(1 << 20));
-    decoder.set_limits(decoder_limits).map_err(|e| PipelineError::Undecodable(e.to_string()))?;
-    let orientation = decoder.orientation().map_err(|e| PipelineError::Undecodable(e.to_string()))?;
-    let mut image = DynamicImage::from_decoder(decoder).map_err(|e| PipelineError::Undecodable(e.to_string()))?;
-    image.apply_orientation(orientation);
-    let rgb = image.into_rgb8();
-    Ok(DecodedImage { width: rgb.width(), height: rgb.height(), rgb, orientation: orientation.to_exif(), format })
+    Ok(())
 }
 
 /// The output side of a JPEG side `len` decoded at `eighths`/8 scale (libjpeg's rounding up).
@@ -167,6 +212,197 @@ fn decode_jpeg_scaled(bytes: &[u8], pixels: u64, eighths: u32) -> Result<Option<
     let exif = orientation.to_exif();
     let (width, height) = if (5..=8).contains(&exif) { (full_h, full_w) } else { (full_w, full_h) };
     Ok(Some(DecodedImage { rgb: image.into_rgb8(), width, height, orientation: exif, format: ImageFormat::Jpeg }))
+}
+
+/// A decoder's error as the caller's: a read past the end of the bytes is [`PipelineError::Truncated`]
+/// (a second line of defence behind [`check_complete`]), anything else undecodable.
+fn decode_error(e: image::ImageError) -> PipelineError {
+    match e {
+        image::ImageError::IoError(io) if io.kind() == std::io::ErrorKind::UnexpectedEof => {
+            PipelineError::Truncated(format!("the data ends early ({io}); the upload was cut off, send the whole file"))
+        }
+        e => PipelineError::Undecodable(e.to_string()),
+    }
+}
+
+/// Refuses an upload whose bytes end before the structure its header announces does: the check runs
+/// on the container, before any decoder, because the decoders do not all fail on a short read —
+/// `zune-jpeg` and `jpeg-decoder` fill the missing rows of a baseline JPEG with grey and decode a
+/// cut progressive JPEG to a blur of the scans that arrived, both without an error.
+///
+/// - JPEG: the markers are walked (segments by their lengths, entropy-coded data to the next
+///   marker) up to the end-of-image marker EOI (ITU-T T.81 §B.2.1); none before the bytes end is
+///   truncation. Bytes after EOI (camera trailers) are allowed.
+/// - PNG: the chunks are walked by their lengths up to `IEND` (PNG spec §5.6, the last chunk).
+/// - WebP: the file is at least as long as its RIFF header's size says (RIFF: 8 + size bytes).
+/// - BMP: the pixel array (offset + rows padded to 4 bytes, or the declared size of an RLE array)
+///   fits in the bytes.
+/// - TIFF: the first IFD and every strip or tile it points to (offsets + byte counts) fit.
+fn check_complete(bytes: &[u8], format: ImageFormat) -> Result<(), PipelineError> {
+    let missing = match format {
+        ImageFormat::Jpeg => jpeg_missing(bytes),
+        ImageFormat::Png => png_missing(bytes),
+        ImageFormat::WebP => webp_missing(bytes),
+        ImageFormat::Bmp => bmp_missing(bytes),
+        ImageFormat::Tiff => tiff_missing(bytes),
+        _ => None,
+    };
+    match missing {
+        None => Ok(()),
+        Some(what) => Err(PipelineError::Truncated(format!(
+            "the {format:?} data ends after {} bytes, before {what}; the upload was cut off, send the whole file",
+            bytes.len()
+        ))),
+    }
+}
+
+fn u16_be(b: &[u8], at: usize) -> Option<u16> {
+    Some(u16::from_be_bytes(b.get(at..at + 2)?.try_into().ok()?))
+}
+
+fn u32_be(b: &[u8], at: usize) -> Option<u32> {
+    Some(u32::from_be_bytes(b.get(at..at + 4)?.try_into().ok()?))
+}
+
+fn u16_le(b: &[u8], at: usize) -> Option<u16> {
+    Some(u16::from_le_bytes(b.get(at..at + 2)?.try_into().ok()?))
+}
+
+fn u32_le(b: &[u8], at: usize) -> Option<u32> {
+    Some(u32::from_le_bytes(b.get(at..at + 4)?.try_into().ok()?))
+}
+
+/// What a JPEG lacks (`None` when its EOI marker is reached).
+fn jpeg_missing(b: &[u8]) -> Option<&'static str> {
+    const EOI: &str = "its end-of-image marker";
+    let mut pos = 2; // after SOI
+    loop {
+        // Fill bytes (0xFF runs) and stray bytes between segments are skipped, as decoders do.
+        let Some(ff) = b.get(pos..).and_then(|rest| rest.iter().position(|&x| x == 0xFF)) else { return Some(EOI) };
+        pos += ff;
+        while b.get(pos + 1) == Some(&0xFF) {
+            pos += 1;
+        }
+        let Some(&marker) = b.get(pos + 1) else { return Some(EOI) };
+        pos += 2;
+        match marker {
+            0xD9 => return None,
+            // Markers without a length: RSTn, TEM, and a stuffed 0x00 met outside a scan.
+            0xD0..=0xD7 | 0x01 | 0x00 => continue,
+            _ => {}
+        }
+        let Some(len) = u16_be(b, pos) else { return Some("the end of a marker segment") };
+        pos += usize::from(len);
+        if pos > b.len() {
+            return Some("the end of a marker segment");
+        }
+        if marker == 0xDA {
+            // The entropy-coded scan runs to the next marker other than a stuffed 0xFF00 or RSTn.
+            loop {
+                let Some(ff) = b[pos..].iter().position(|&x| x == 0xFF) else { return Some("the end of a scan") };
+                pos += ff;
+                match b.get(pos + 1) {
+                    None => return Some("the end of a scan"),
+                    Some(0x00 | 0xD0..=0xD7 | 0xFF) => pos += 1,
+                    Some(_) => break,
+                }
+            }
+        }
+    }
+}
+
+/// What a PNG lacks (`None` when its `IEND` chunk is whole).
+fn png_missing(b: &[u8]) -> Option<&'static str> {
+    let mut pos = 8; // after the signature
+    loop {
+        let (Some(len), Some(kind)) = (u32_be(b, pos), b.get(pos + 4..pos + 8)) else { return Some("its IEND chunk") };
+        // Length, type, data, CRC.
+        let end = pos as u64 + 12 + u64::from(len);
+        if end > b.len() as u64 {
+            return Some(if kind == b"IEND" { "the end of its IEND chunk" } else { "the end of a chunk" });
+        }
+        if kind == b"IEND" {
+            return None;
+        }
+        pos = end as usize;
+    }
+}
+
+/// What a WebP lacks (`None` when the RIFF container is whole).
+fn webp_missing(b: &[u8]) -> Option<&'static str> {
+    const RIFF: &str = "the end of its RIFF container";
+    let Some(size) = u32_le(b, 4) else { return Some(RIFF) };
+    ((b.len() as u64) < 8 + u64::from(size)).then_some(RIFF)
+}
+
+/// What a BMP lacks (`None` when its pixel array fits).
+fn bmp_missing(b: &[u8]) -> Option<&'static str> {
+    const PIXELS: &str = "the end of its pixel array";
+    let (Some(offset), Some(header_len)) = (u32_le(b, 10), u32_le(b, 14)) else { return Some(PIXELS) };
+    let (width, height, bits, compression, declared) = if header_len == 12 {
+        // BITMAPCOREHEADER: 16-bit sides, no compression.
+        let (Some(w), Some(h), Some(bits)) = (u16_le(b, 18), u16_le(b, 20), u16_le(b, 24)) else { return Some(PIXELS) };
+        (u64::from(w), u64::from(h), u64::from(bits), 0, 0)
+    } else {
+        let (Some(w), Some(h), Some(bits), Some(c), Some(size)) =
+            (u32_le(b, 18), u32_le(b, 22), u16_le(b, 28), u32_le(b, 30), u32_le(b, 34))
+        else {
+            return Some(PIXELS);
+        };
+        // Signed sides: a negative height is a top-down bitmap.
+        let side = |v: u32| u64::from((v as i32).unsigned_abs());
+        (side(w), side(h), u64::from(bits), c, u64::from(size))
+    };
+    let array = match compression {
+        // BI_RGB, BI_BITFIELDS, BI_ALPHABITFIELDS: rows of `bits × width` padded to 4 bytes.
+        0 | 3 | 6 => (bits * width).div_ceil(32) * 4 * height,
+        // RLE and the rest: the size the header declares (0 when it declares none).
+        _ => declared,
+    };
+    ((b.len() as u64) < u64::from(offset) + array).then_some(PIXELS)
+}
+
+/// What a TIFF lacks (`None` when its first IFD and the strips or tiles it lists fit). BigTIFF
+/// (version 43) is left to the decoder.
+fn tiff_missing(b: &[u8]) -> Option<&'static str> {
+    const IFD: &str = "the end of its first IFD";
+    const DATA: &str = "the end of its image data";
+    let little = b.starts_with(b"II");
+    let u16_at = |at: usize| if little { u16_le(b, at) } else { u16_be(b, at) };
+    let u32_at = |at: usize| if little { u32_le(b, at) } else { u32_be(b, at) };
+    if u16_at(2) != Some(42) {
+        return None;
+    }
+    let Some(ifd) = u32_at(4).and_then(|o| usize::try_from(o).ok()) else { return Some(IFD) };
+    let Some(entries) = u16_at(ifd).map(usize::from) else { return Some(IFD) };
+    if ifd + 2 + 12 * entries > b.len() {
+        return Some(IFD);
+    }
+    // The i-th value of an entry of SHORTs or LONGs (inline when they fit in its 4 value bytes).
+    let value = |entry: usize, i: u64| -> Option<u64> {
+        let (kind, count) = (u16_at(entry + 2)?, u64::from(u32_at(entry + 4)?));
+        let size = match kind {
+            3 => 2,
+            4 => 4,
+            _ => return None,
+        };
+        let base = if count * size <= 4 { entry as u64 + 8 } else { u64::from(u32_at(entry + 8)?) };
+        let at = usize::try_from(base + i * size).ok()?;
+        if size == 2 { u16_at(at).map(u64::from) } else { u32_at(at).map(u64::from) }
+    };
+    let entry_of = |tag: u16| (0..entries).map(|k| ifd + 2 + 12 * k).find(|&e| u16_at(e) == Some(tag));
+    // StripOffsets/StripByteCounts, TileOffsets/TileByteCounts (TIFF 6.0 §3, §15).
+    for (offsets_tag, counts_tag) in [(273, 279), (324, 325)] {
+        let (Some(offsets), Some(counts)) = (entry_of(offsets_tag), entry_of(counts_tag)) else { continue };
+        let n = u32_at(offsets + 4).map_or(0, u64::from);
+        for i in 0..n {
+            let (Some(offset), Some(count)) = (value(offsets, i), value(counts, i)) else { return Some(DATA) };
+            if offset + count > b.len() as u64 {
+                return Some(DATA);
+            }
+        }
+    }
+    None
 }
 
 fn unknown_format_hint(bytes: &[u8]) -> String {
@@ -211,7 +447,79 @@ mod tests {
         assert!(matches!(decode_image(b"", &LIMITS), Err(PipelineError::UnsupportedFormat(_))));
         let mut truncated = png_bytes(20, 30);
         truncated.truncate(60);
-        assert!(matches!(decode_image(&truncated, &LIMITS), Err(PipelineError::Undecodable(_))));
+        assert!(matches!(decode_image(&truncated, &LIMITS), Err(PipelineError::Truncated(_))));
+    }
+
+    /// A 64×48 photo-like image (gradients and a bar) in `format`.
+    fn encoded(format: ImageFormat) -> Vec<u8> {
+        let img = RgbImage::from_fn(64, 48, |x, y| {
+            let bar = if (30..34).contains(&x) { 60 } else { 0 };
+            image::Rgb([(x * 4) as u8, (y * 5) as u8, 200 - bar])
+        });
+        let mut out = Vec::new();
+        match format {
+            ImageFormat::WebP => {
+                img.write_with_encoder(image::codecs::webp::WebPEncoder::new_lossless(&mut out)).unwrap()
+            }
+            _ => img.write_to(&mut Cursor::new(&mut out), format).unwrap(),
+        }
+        out
+    }
+
+    /// Where each format's header ends: the first byte after what tells the decoder the size.
+    fn header_end(format: ImageFormat, bytes: &[u8]) -> usize {
+        match format {
+            // After the frame header (SOFn): dimensions known, no scan yet.
+            ImageFormat::Jpeg => {
+                let sof = bytes.windows(2).position(|w| w[0] == 0xFF && matches!(w[1], 0xC0 | 0xC2)).unwrap();
+                sof + 2 + usize::from(u16::from_be_bytes([bytes[sof + 2], bytes[sof + 3]]))
+            }
+            ImageFormat::Png => 33,  // signature + IHDR
+            ImageFormat::WebP => 30, // RIFF + the VP8L/VP8 chunk header and its size fields
+            ImageFormat::Bmp => 54,  // file header + BITMAPINFOHEADER
+            ImageFormat::Tiff => 8,  // byte order, version, first IFD offset
+            _ => unreachable!(),
+        }
+    }
+
+    /// Cut points from just after the header to one byte short of the end.
+    fn cut_points(format: ImageFormat, bytes: &[u8]) -> Vec<usize> {
+        let n = bytes.len();
+        vec![header_end(format, bytes), n / 10, n * 3 / 10, n / 2, n * 9 / 10, n - 2, n - 1]
+    }
+
+    #[test]
+    fn truncated_images_are_refused_in_every_format() {
+        let progressive = include_bytes!("../../tests/fixtures/original_image.jpg").to_vec();
+        let baseline = include_bytes!("../../tests/fixtures/original_img.jpg").to_vec();
+        let mut cases: Vec<(&str, ImageFormat, Vec<u8>)> =
+            vec![("progressive JPEG", ImageFormat::Jpeg, progressive), ("baseline JPEG", ImageFormat::Jpeg, baseline)];
+        for format in [ImageFormat::Jpeg, ImageFormat::Png, ImageFormat::WebP, ImageFormat::Tiff, ImageFormat::Bmp] {
+            cases.push(("encoded", format, encoded(format)));
+        }
+        for (what, format, bytes) in cases {
+            let whole = decode_image(&bytes, &LIMITS);
+            assert!(whole.is_ok(), "{what} {format:?} whole: {whole:?}");
+            for cut in cut_points(format, &bytes) {
+                let result = decode_image(&bytes[..cut], &LIMITS);
+                assert!(
+                    matches!(result, Err(PipelineError::Truncated(_))),
+                    "{what} {format:?} cut at {cut} of {}: {result:?}",
+                    bytes.len()
+                );
+                // The reduced-scale JPEG path checks the same.
+                let scaled = decode_image_scaled(&bytes[..cut], &LIMITS, 16);
+                assert!(matches!(scaled, Err(PipelineError::Truncated(_))), "{what} {format:?} scaled, cut at {cut}");
+            }
+        }
+    }
+
+    #[test]
+    fn bytes_after_the_jpeg_end_are_allowed() {
+        // Cameras append trailers (previews, maker data) after EOI.
+        let mut jpeg = encoded(ImageFormat::Jpeg);
+        jpeg.extend_from_slice(b"\xFF\xD8 trailer bytes of a camera");
+        assert!(decode_image(&jpeg, &LIMITS).is_ok());
     }
 
     #[test]

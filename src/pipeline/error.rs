@@ -21,6 +21,10 @@ pub enum PipelineError {
     /// The bytes claim a supported format but do not decode.
     #[error("the image could not be decoded: {0}")]
     Undecodable(String),
+    /// The bytes end before the image does (an upload cut off on its way): never analysed, since
+    /// decoders fill the missing rows with grey or a blur of what arrived.
+    #[error("the image is truncated: {0}")]
+    Truncated(String),
     /// The image has more pixels than allowed (checked from the header, before allocation).
     #[error("the image is too large: {width}×{height} pixels exceeds the limit of {max_pixels} pixels")]
     TooLarge {

@@ -86,19 +86,26 @@ async fn non_images_are_415() {
     let detail = problem(app.post_raw(b"hello", "text/plain", "").await, 415, "unsupported-media-type").await;
     assert!(detail.contains("text/plain"), "{detail}");
     problem(app.post_raw(b"not really a jpeg", "image/jpeg", "").await, 415, "unsupported-media-type").await;
-    let mut truncated = fixture("setaria_small_plant_rgb.png");
-    truncated.truncate(200);
-    problem(app.post_raw(&truncated, "image/png", "").await, 415, "unsupported-media-type").await;
     let heic = b"\x00\x00\x00\x18ftypheic\x00\x00\x00\x00mif1heic\x00\x00\x00\x00";
     let detail = problem(app.post_raw(heic, "image/heic", "").await, 415, "unsupported-media-type").await;
     assert!(detail.contains("HEIC"), "{detail}");
     let response = app.client.post(app.url("/v1/analyze")).body("x").send().await.unwrap();
     problem(response, 415, "unsupported-media-type").await;
-    // Multipart without an `image` part.
-    let form = reqwest::multipart::Form::new().text("params", "{}");
+}
+
+#[tokio::test]
+async fn multipart_without_an_image_part_is_400_naming_the_parts_sent() {
+    let app = spawn_app().await;
+    // The report from the field: the photo in a part named `file`.
+    let form = reqwest::multipart::Form::new()
+        .part("file", reqwest::multipart::Part::bytes(fixture("original_img.jpg")).file_name("IMG_0001.jpg"));
     let response = app.client.post(app.url("/v1/analyze")).multipart(form).send().await.unwrap();
-    let detail = problem(response, 415, "unsupported-media-type").await;
-    assert!(detail.contains("`image`"), "{detail}");
+    let detail = problem(response, 400, "invalid-request").await;
+    assert!(detail.contains("no `image` part") && detail.contains("1 part: `file`"), "{detail}");
+    let form = reqwest::multipart::Form::new().text("params", "{}").text("photo", "x");
+    let response = app.client.post(app.url("/v1/analyze")).multipart(form).send().await.unwrap();
+    let detail = problem(response, 400, "invalid-request").await;
+    assert!(detail.contains("2 parts: `params`, `photo`"), "{detail}");
 }
 
 #[tokio::test]

@@ -280,7 +280,7 @@ async fn degenerate_and_lying_images_are_documented_problems() {
     assert_eq!(app.post_raw(&webp, "image/webp", "?overlay=none").await.status(), 200);
     let mut truncated = webp.clone();
     truncated.truncate(webp.len() / 2);
-    problem(app.post_raw(&truncated, "image/webp", "").await, 415, "unsupported-media-type").await;
+    problem(app.post_raw(&truncated, "image/webp", "").await, 415, "truncated-image").await;
     let mut corrupted = webp.clone();
     // The VP8L signature byte and the stream behind it.
     for byte in &mut corrupted[20..60] {
@@ -290,8 +290,7 @@ async fn degenerate_and_lying_images_are_documented_problems() {
     // A RIFF header declaring far more data than sent.
     let mut lying = webp.clone();
     lying[4..8].copy_from_slice(&u32::MAX.to_le_bytes());
-    let response = app.post_raw(&lying, "image/webp", "?overlay=none").await;
-    assert!(matches!(response.status().as_u16(), 200 | 415), "{}", response.status());
+    problem(app.post_raw(&lying, "image/webp", "?overlay=none").await, 415, "truncated-image").await;
 
     // SVG is not a raster photo: 415 with a hint.
     let svg = br#"<svg xmlns="http://www.w3.org/2000/svg" width="100" height="100"><line x1="0" y1="0" x2="99" y2="99" stroke="black"/></svg>"#;

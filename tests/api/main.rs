@@ -6,6 +6,7 @@
 mod analyze;
 mod auth;
 mod clients;
+mod connections;
 mod cors;
 mod errors;
 #[path = "../common/exif.rs"]
@@ -17,3 +18,4 @@ mod operations;
 mod overload;
 mod page;
 mod shutdown;
+mod truncated;
