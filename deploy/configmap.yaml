@@ -17,6 +17,8 @@ data:
   PLANTBRANCH_HEADER_TIMEOUT_MS: "10000"
   # Connections served at once; one beyond is closed unread (the Service retries another pod).
   PLANTBRANCH_MAX_CONNECTIONS: "256"
+  # The memory plan (README, Deployment) reads the pod's memory limit from the cgroup; set these
+  # only to override it: PLANTBRANCH_MEMORY_BYTES (bytes), PLANTBRANCH_PIXEL_BUDGET (pixels).
   PLANTBRANCH_LOG_FORMAT: "json"
   # Comma-separated exact origins (https://dash.example.org) or "*"; empty: no CORS headers.
   PLANTBRANCH_CORS_ORIGINS: ""

@@ -54,11 +54,11 @@ spec:
             periodSeconds: 5
             timeoutSeconds: 2
             failureThreshold: 2
-          # Two workers. Peak RSS grows with the upload's pixels under preset=paper, which analyses at
-          # full size: two 40 MP (PLANTBRANCH_MAX_PIXELS) paper requests at once took the server to
-          # 913 MB VmHWM, 965 MB after three more (README, Deployment); 12 MP uploads under
-          # bench/load.sh stay near 220 MB. Lower PLANTBRANCH_MAX_PIXELS with the limit (about
-          # 11.5 MB a megapixel a worker).
+          # The service plans its memory from this limit (read from the cgroup; README, Deployment):
+          # 96 MiB reserve + 256 connections x 408 KiB + 6 admitted bodies x 2 x 20 MiB = 438 MiB, the
+          # rest a pixel budget of 144 MP at 8 B a pixel (three default 40 MP analyses at once, or one
+          # paper analysis of 40 MP), whatever PLANTBRANCH_WORKERS says. The request is the usual load:
+          # the reserve, the connections, two bodies and two 12 MP photos decoding (~470 MiB).
           resources:
             requests:
               cpu: "2"

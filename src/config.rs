@@ -60,6 +60,17 @@ pub struct ServeArgs {
     #[arg(long, env = "PLANTBRANCH_MAX_CONNECTIONS", default_value_t = 256,
           value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
     pub max_connections: u32,
+    /// The memory the process may use, bytes: the pixel budget and the admitted bodies are derived
+    /// from it (README, Deployment) [default: the cgroup's memory limit, else the machine's memory].
+    #[arg(long, env = "PLANTBRANCH_MEMORY_BYTES", value_parser = clap::value_parser!(u64).range(1..))]
+    pub memory_bytes: Option<u64>,
+    /// Most pixels the analyses in flight may hold together, whatever `--workers` says; an analysis
+    /// of an upload at full resolution counts its pixels 3 times (it holds about 3 times the bytes of
+    /// one analysed on a downscaled copy). Read from each upload's header before it is decoded; an
+    /// upload waits for its pixels, within `--timeout-ms`, then gets 503
+    /// [default: derived from --memory-bytes].
+    #[arg(long, env = "PLANTBRANCH_PIXEL_BUDGET", value_parser = clap::value_parser!(u64).range(1..))]
+    pub pixel_budget: Option<u64>,
     /// Log line format: `text` for people, `json` for log collectors. Filter with `RUST_LOG`.
     #[arg(long, env = "PLANTBRANCH_LOG_FORMAT", value_enum, default_value_t = LogFormat::Text)]
     pub log_format: LogFormat,
@@ -186,6 +197,101 @@ pub struct Config {
     pub cors: CorsOrigins,
     /// API keys required on `/v1/*` (empty: open).
     pub api_keys: ApiKeys,
+    /// The memory the process may use and the pixel budget, as configured.
+    pub memory: MemoryConfig,
+}
+
+/// The memory settings as configured; [`MemoryPlan::derive`] turns them into bounds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MemoryConfig {
+    /// The memory the process may use, bytes (`None`: [`process_memory_limit`]).
+    pub memory_bytes: Option<u64>,
+    /// The pixel budget (`None`: derived from the memory).
+    pub pixel_budget: Option<u64>,
+}
+
+const MIB: u64 = 1 << 20;
+
+/// Memory for what does not scale with the requests: the runtime, code and data pages, thread stacks,
+/// allocator slack (the idle service is ~20 MiB resident; the rest is margin).
+pub const RESERVE_BYTES: u64 = 96 * MIB;
+
+/// The most of hyper's read buffer one connection may hold (its default `max_buf_size`).
+pub const CONNECTION_BYTES: u64 = 8192 + 4096 * 100;
+
+/// Copies of a body held while it is read (the chunks, then one contiguous buffer).
+pub const BODY_COPIES: u64 = 2;
+
+/// Bytes one budget pixel stands for at the peak of an analysis: the decoder's buffer (up to 4 bytes
+/// a pixel for 8-bit RGBA, 3 for RGB), the RGB copy when the decoder's differs, and the grey and
+/// downscaled copies (measured: README, Deployment). 16-bit images count their pixels twice.
+pub const BYTES_PER_BUDGET_PIXEL: u64 = 8;
+
+/// An analysis at full resolution (`max_side_px = 0`, or an upload already within it) holds about
+/// 11.5 MB a megapixel beside its decode: its pixels count this many times.
+pub const FULL_RESOLUTION_WEIGHT: u64 = 3;
+
+/// The bounds derived from the memory the process may use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MemoryPlan {
+    /// The memory the process may use, bytes.
+    pub memory_bytes: u64,
+    /// Requests admitted at once (running and queued), each buffering at most
+    /// [`BODY_COPIES`] × the body limit: `workers + queue`, fewer when their bodies would take more
+    /// than half the memory left after the reserve and the connections.
+    pub slots: usize,
+    /// Most budget pixels the analyses in flight hold together.
+    pub pixel_budget: u64,
+}
+
+impl MemoryPlan {
+    /// Shares `config`'s memory out: [`RESERVE_BYTES`], then [`CONNECTION_BYTES`] a connection, then
+    /// the admitted bodies (at most half of the rest), then the pixel budget (what is left, at
+    /// [`BYTES_PER_BUDGET_PIXEL`] a pixel) unless `--pixel-budget` sets it.
+    pub fn derive(config: &Config) -> MemoryPlan {
+        let memory_bytes = config.memory.memory_bytes.unwrap_or_else(process_memory_limit);
+        let connections = config.server.max_connections as u64 * CONNECTION_BYTES;
+        let free = memory_bytes.saturating_sub(RESERVE_BYTES).saturating_sub(connections);
+        let per_slot = (BODY_COPIES * config.limits.max_body_bytes as u64).max(1);
+        let affordable = usize::try_from(free / 2 / per_slot).unwrap_or(usize::MAX);
+        let slots = (config.pool.workers + config.pool.queue).min(affordable).max(1);
+        let bodies = slots as u64 * per_slot;
+        let pixel_budget =
+            config.memory.pixel_budget.unwrap_or_else(|| (free.saturating_sub(bodies) / BYTES_PER_BUDGET_PIXEL).max(1));
+        MemoryPlan { memory_bytes, slots, pixel_budget }
+    }
+
+    /// The peak resident memory this plan allows, bytes: the reserve, the connections, the admitted
+    /// bodies and the pixel budget.
+    pub fn bound_bytes(&self, config: &Config) -> u64 {
+        RESERVE_BYTES
+            + config.server.max_connections as u64 * CONNECTION_BYTES
+            + self.slots as u64 * BODY_COPIES * config.limits.max_body_bytes as u64
+            + self.pixel_budget * BYTES_PER_BUDGET_PIXEL
+    }
+}
+
+/// The memory this process may use, bytes: the cgroup's limit (v2 `memory.max`, v1
+/// `memory.limit_in_bytes`) when one is set, else the machine's memory (`MemTotal`), else 1 GiB.
+pub fn process_memory_limit() -> u64 {
+    let read = |path: &str| std::fs::read_to_string(path).ok();
+    let cgroup = [read("/sys/fs/cgroup/memory.max"), read("/sys/fs/cgroup/memory/memory.limit_in_bytes")]
+        .into_iter()
+        .flatten()
+        // "max" (v2) or a huge page-rounded number (v1) mean no limit.
+        .filter_map(|text| text.trim().parse::<u64>().ok())
+        .filter(|&limit| limit < 1 << 60)
+        .min();
+    let total = read("/proc/meminfo").and_then(|text| {
+        let line = text.lines().find(|l| l.starts_with("MemTotal:"))?.to_string();
+        line.split_whitespace().nth(1)?.parse::<u64>().ok().map(|kib| kib * 1024)
+    });
+    match (cgroup, total) {
+        (Some(c), Some(t)) => c.min(t),
+        (Some(c), None) => c,
+        (None, Some(t)) => t,
+        (None, None) => 1 << 30,
+    }
 }
 
 /// Where to listen.
@@ -251,6 +357,7 @@ impl From<ServeArgs> for Config {
             log: LogConfig { format: args.log_format },
             cors: args.cors_origins,
             api_keys: args.api_keys,
+            memory: MemoryConfig { memory_bytes: args.memory_bytes, pixel_budget: args.pixel_budget },
         }
     }
 }
@@ -269,6 +376,8 @@ impl Default for Config {
             body_timeout_ms: 60_000,
             header_timeout_ms: 10_000,
             max_connections: 256,
+            memory_bytes: None,
+            pixel_budget: None,
             log_format: LogFormat::Text,
             cors_origins: CorsOrigins::Disabled,
             api_keys: ApiKeys::default(),
@@ -342,6 +451,31 @@ mod tests {
         assert!(Probe::try_parse_from(["plantbranch", "--body-timeout-ms", "0"]).is_err());
         assert!(Probe::try_parse_from(["plantbranch", "--header-timeout-ms", "0"]).is_err());
         assert!(Probe::try_parse_from(["plantbranch", "--admission-wait-ms", "60001"]).is_err());
+    }
+
+    #[test]
+    fn the_memory_plan_bounds_bodies_and_pixels_whatever_the_workers() {
+        let mut config = Config::default();
+        config.memory.memory_bytes = Some(1536 * MIB);
+        config.pool.workers = 2;
+        config.pool.queue = 4;
+        let plan = MemoryPlan::derive(&config);
+        // The manifests: 1536 MiB, 2 workers + 4 queued, 20 MiB bodies, 256 connections.
+        assert_eq!(plan.slots, 6);
+        assert!(plan.bound_bytes(&config) <= 1536 * MIB, "{plan:?}");
+        assert!(plan.pixel_budget >= 2 * 40_000_000, "two 40 MP analyses fit: {plan:?}");
+        config.pool.workers = 16;
+        config.pool.queue = 32;
+        let many = MemoryPlan::derive(&config);
+        assert!(many.slots < 48 && many.slots >= 1, "{many:?}");
+        assert!(many.bound_bytes(&config) <= 1536 * MIB, "{many:?}");
+        // An explicit budget is kept; the slots still fit the memory.
+        config.memory.pixel_budget = Some(1000);
+        assert_eq!(MemoryPlan::derive(&config).pixel_budget, 1000);
+        assert!(process_memory_limit() > 0);
+        let args = Probe::parse_from(["plantbranch", "--memory-bytes", "1000000", "--pixel-budget", "5"]);
+        let c = Config::from(args.serve);
+        assert_eq!(c.memory, MemoryConfig { memory_bytes: Some(1_000_000), pixel_budget: Some(5) });
     }
 
     #[test]

@@ -98,6 +98,31 @@ pub async fn run(
         cors = ?config.cors,
         "listening"
     );
+    let plan = state.memory_plan();
+    tracing::info!(
+        memory_bytes = plan.memory_bytes,
+        slots = plan.slots,
+        pixel_budget = plan.pixel_budget,
+        bound_bytes = plan.bound_bytes(config),
+        "memory plan"
+    );
+    if plan.slots < config.pool.workers + config.pool.queue {
+        tracing::warn!(
+            slots = plan.slots,
+            workers = config.pool.workers,
+            queue = config.pool.queue,
+            "the memory affords fewer admitted bodies than workers + queue: admission is capped"
+        );
+    }
+    let largest = config.limits.max_pixels.saturating_mul(crate::config::FULL_RESOLUTION_WEIGHT);
+    if plan.pixel_budget < largest {
+        tracing::warn!(
+            pixel_budget = plan.pixel_budget,
+            largest_weight = largest,
+            "a full-resolution analysis of the largest upload allowed outweighs the pixel budget: it runs alone \
+             and may exceed the memory plan; lower --max-pixels or raise --memory-bytes"
+        );
+    }
     let upkeep = tokio::spawn({
         let state = state.clone();
         async move {

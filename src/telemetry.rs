@@ -102,6 +102,9 @@ impl Metrics {
                 "Connections closed unread because --max-connections were open"
             );
             gauge!("plantbranch_connections_open").set(0.0);
+            describe_gauge!("plantbranch_pixels_in_flight", "Budget pixels held by the analyses in flight");
+            describe_gauge!("plantbranch_pixel_budget", "The pixel budget of the analyses in flight (--pixel-budget)");
+            gauge!("plantbranch_pixels_in_flight").set(0.0);
             counter!("plantbranch_connections_refused_total").increment(0);
             gauge!("plantbranch_queue_depth").set(0.0);
             gauge!("plantbranch_admission_waiting").set(0.0);
@@ -176,6 +179,25 @@ impl Metrics {
     /// Counts one connection refused at the connection bound.
     pub fn connection_refused(&self) {
         metrics::with_local_recorder(&self.recorder, || counter!("plantbranch_connections_refused_total").increment(1));
+    }
+
+    /// Records the pixel budget.
+    pub fn set_pixel_budget(&self, pixels: u64) {
+        metrics::with_local_recorder(&self.recorder, || gauge!("plantbranch_pixel_budget").set(pixels as f64));
+    }
+
+    /// An analysis reserved `pixels` of the budget.
+    pub fn pixels_reserved(&self, pixels: u64) {
+        metrics::with_local_recorder(&self.recorder, || {
+            gauge!("plantbranch_pixels_in_flight").increment(pixels as f64)
+        });
+    }
+
+    /// An analysis gave `pixels` of the budget back.
+    pub fn pixels_released(&self, pixels: u64) {
+        metrics::with_local_recorder(&self.recorder, || {
+            gauge!("plantbranch_pixels_in_flight").decrement(pixels as f64)
+        });
     }
 
     /// Counts one refused request.

@@ -15,7 +15,9 @@ use std::time::Duration;
 
 use tokio::sync::{OwnedSemaphorePermit, Semaphore, oneshot};
 
-use crate::config::Config;
+use crate::config::{Config, FULL_RESOLUTION_WEIGHT, MemoryPlan};
+use crate::pipeline::Options;
+use crate::pipeline::decode::ImageHeader;
 use crate::telemetry::Metrics;
 
 /// Everything handlers share; cheap to clone.
@@ -28,6 +30,8 @@ pub struct AppState {
 struct Inner {
     config: Config,
     admission: Admission,
+    pixels: PixelBudget,
+    plan: MemoryPlan,
     pool: rayon::ThreadPool,
     metrics: Arc<Metrics>,
     draining: AtomicBool,
@@ -43,9 +47,22 @@ impl AppState {
             .build()
             .map_err(std::io::Error::other)?;
         let metrics = Arc::new(Metrics::new());
-        let admission =
-            Admission::new(workers + config.pool.queue, workers, config.pool.admission_wait, metrics.clone());
-        Ok(AppState { inner: Arc::new(Inner { config, admission, pool, metrics, draining: AtomicBool::new(false) }) })
+        // The slots are `workers + queue` unless the memory affords fewer bodies.
+        let plan = MemoryPlan::derive(&config);
+        let admission = Admission::new(plan.slots, workers, config.pool.admission_wait, metrics.clone());
+        let pixels = PixelBudget::new(plan.pixel_budget, metrics.clone());
+        let draining = AtomicBool::new(false);
+        Ok(AppState { inner: Arc::new(Inner { config, admission, pixels, plan, pool, metrics, draining }) })
+    }
+
+    /// The bounds derived from the memory the process may use.
+    pub fn memory_plan(&self) -> &MemoryPlan {
+        &self.inner.plan
+    }
+
+    /// The pixel budget of the analyses in flight.
+    pub fn pixel_budget(&self) -> &PixelBudget {
+        &self.inner.pixels
     }
 
     /// The configuration the service runs with.
@@ -236,6 +253,77 @@ impl Admission {
     /// A `Retry-After` hint, seconds: about one analysis time per queued job per worker.
     pub fn retry_after_s(&self) -> u64 {
         1 + (self.capacity / self.workers.max(1)) as u64
+    }
+}
+
+/// The weight, in budget pixels, of an analysis of the upload `header` describes with `options`: its
+/// pixels (twice for 16-bit samples, whose decoder buffer is twice the size), [`FULL_RESOLUTION_WEIGHT`]
+/// times when the analysis runs on the upload itself rather than a downscaled copy.
+pub fn analysis_weight_px(header: &ImageHeader, options: &Options) -> u64 {
+    let pixels = header.pixels() * if header.sixteen_bit { 2 } else { 1 };
+    let long_side = header.width.max(header.height);
+    let full_resolution = options.max_side_px == 0 || long_side <= options.max_side_px;
+    if full_resolution { pixels * FULL_RESOLUTION_WEIGHT } else { pixels }
+}
+
+/// Budget pixels are counted in units of this many pixels (tokio's semaphore takes at most
+/// `u32::MAX` permits at once).
+const PIXELS_PER_UNIT: u64 = 1024;
+
+/// The pixels the analyses in flight may hold together (`--pixel-budget`): each analysis reserves
+/// its weight ([`analysis_weight_px`]) after its body is read and before its job is queued, and
+/// gives it back when its job ends. Reservations are served first come, first served; one heavier
+/// than the whole budget waits for all of it and then runs alone.
+#[derive(Debug)]
+pub struct PixelBudget {
+    semaphore: Arc<Semaphore>,
+    units: u64,
+    metrics: Arc<Metrics>,
+}
+
+/// Pixels of the budget held by one analysis; given back when dropped.
+#[derive(Debug)]
+pub struct PixelPermit {
+    _permit: OwnedSemaphorePermit,
+    pixels: u64,
+    metrics: Arc<Metrics>,
+}
+
+impl PixelBudget {
+    fn new(budget_px: u64, metrics: Arc<Metrics>) -> PixelBudget {
+        let units = budget_px.div_ceil(PIXELS_PER_UNIT).clamp(1, u64::from(u32::MAX));
+        let semaphore = Arc::new(Semaphore::new(units as usize));
+        metrics.set_pixel_budget(units * PIXELS_PER_UNIT);
+        PixelBudget { semaphore, units, metrics }
+    }
+
+    /// Reserves `weight_px` pixels, waiting at most `wait` for them; `None` means overloaded.
+    pub async fn reserve(&self, weight_px: u64, wait: Duration) -> Option<PixelPermit> {
+        let units = weight_px.div_ceil(PIXELS_PER_UNIT).clamp(1, self.units) as u32;
+        let acquire = self.semaphore.clone().acquire_many_owned(units);
+        let permit = match self.semaphore.clone().try_acquire_many_owned(units) {
+            Ok(permit) => permit,
+            Err(_) => tokio::time::timeout(wait, acquire).await.ok()?.ok()?,
+        };
+        let pixels = u64::from(units) * PIXELS_PER_UNIT;
+        self.metrics.pixels_reserved(pixels);
+        Some(PixelPermit { _permit: permit, pixels, metrics: self.metrics.clone() })
+    }
+
+    /// The whole budget, pixels.
+    pub fn total_px(&self) -> u64 {
+        self.units * PIXELS_PER_UNIT
+    }
+
+    /// The pixels not reserved right now.
+    pub fn available_px(&self) -> u64 {
+        self.semaphore.available_permits() as u64 * PIXELS_PER_UNIT
+    }
+}
+
+impl Drop for PixelPermit {
+    fn drop(&mut self) {
+        self.metrics.pixels_released(self.pixels);
     }
 }
 

@@ -117,6 +117,8 @@ pub struct ImageHeader {
     pub width: u32,
     /// Height as stored, pixels.
     pub height: u32,
+    /// Whether the samples are 16-bit (the decoder's buffer is twice the size of an 8-bit one's).
+    pub sixteen_bit: bool,
 }
 
 impl ImageHeader {
@@ -131,9 +133,11 @@ impl ImageHeader {
 /// can weigh the decode before running it.
 pub fn read_header(bytes: &[u8], limits: &DecodeLimits) -> Result<ImageHeader, PipelineError> {
     let (reader, format) = open_whole(bytes)?;
-    let (width, height) = reader.into_decoder().map_err(decode_error)?.dimensions();
+    let decoder = reader.into_decoder().map_err(decode_error)?;
+    let (width, height) = decoder.dimensions();
     check_size(width, height, limits)?;
-    Ok(ImageHeader { format, width, height })
+    let sixteen_bit = decoder.color_type().bytes_per_pixel() > decoder.color_type().channel_count();
+    Ok(ImageHeader { format, width, height, sixteen_bit })
 }
 
 /// A reader of an upload held in memory.

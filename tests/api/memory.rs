@@ -10,6 +10,8 @@ use std::time::Duration;
 use image::RgbImage;
 use plantbranch::eval::rng::SplitMix64;
 
+use plantbranch::pipeline::decode::DecodeLimits;
+
 use crate::helpers::*;
 
 const MIB: u64 = 1 << 20;
@@ -46,6 +48,101 @@ fn noise(w: u32, h: u32) -> RgbImage {
     let mut rng = SplitMix64::new(0x9E37_79B9_7F4A_7C15);
     let bytes = (0..w as usize * h as usize * 3).map(|_| (rng.next_u64() >> 32) as u8).collect();
     RgbImage::from_raw(w, h, bytes).unwrap()
+}
+
+/// The Deployment's memory limit (deploy/deployment.yaml, `resources.limits.memory`).
+const DEPLOYMENT_MEMORY: u64 = 1536 * MIB;
+
+/// Runs the `#[ignore]`d test `name` in a child process of this binary; returns its report line.
+fn run_child(name: &str) -> String {
+    let output = Command::new(std::env::current_exe().unwrap())
+        .args([name, "--exact", "--ignored", "--nocapture", "--test-threads=1"])
+        .env("PLANTBRANCH_TEST_MEMORY_CHILD", "1")
+        .output()
+        .expect("the test binary runs");
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "the child failed:\n{stdout}\n{stderr}");
+    stdout
+        .lines()
+        .find_map(|l| l.find("peak rss:").map(|at| l[at..].to_string()))
+        .unwrap_or_else(|| panic!("no report in\n{stdout}"))
+}
+
+#[tokio::test]
+async fn a_burst_of_largest_uploads_with_16_workers_stays_under_the_memory_plan() {
+    println!("{}", run_child("memory::largest_uploads_burst_in_its_own_process"));
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "run by a_burst_of_largest_uploads_with_16_workers_stays_under_the_memory_plan in a process of its own"]
+async fn largest_uploads_burst_in_its_own_process() {
+    if std::env::var_os("PLANTBRANCH_TEST_MEMORY_CHILD").is_none() {
+        return;
+    }
+    // The Deployment's limit and body and pixel limits, but 16 workers (and the default 32 queued):
+    // a node with more cores configured the obvious way.
+    let mut used = None;
+    let app = spawn_app_with(|c| {
+        c.memory.memory_bytes = Some(DEPLOYMENT_MEMORY);
+        c.pool.workers = 16;
+        c.pool.queue = 32;
+        c.limits.timeout = Duration::from_secs(300);
+        used = Some(c.clone());
+    })
+    .await;
+    let config = used.unwrap();
+    let plan = *app.state.memory_plan();
+    // The largest uploads allowed: 40 MP (the pixel limit) as a PNG within the 20 MiB body limit, and
+    // as a progressive JPEG, whose decoders hold every coefficient of the photo until the last scan.
+    // A smooth background and three dark stems: the PNG compresses to well within the body limit.
+    let photo = RgbImage::from_fn(7300, 5479, |x, y| {
+        let stem = (3600..3680).contains(&x) || (x + y) % 2400 < 40 && y > 1500;
+        if stem { image::Rgb([70, 50, 30]) } else { image::Rgb([150 + (y / 100) as u8, 180 - (x / 200) as u8, 140]) }
+    });
+    let png = axum::body::Bytes::from(png_bytes(&photo));
+    drop(photo);
+    assert!(png.len() <= config.limits.max_body_bytes, "{} bytes", png.len());
+    let jpeg = axum::body::Bytes::from(fixture("synthetic_40mp_progressive.jpg"));
+    for body in [&png, &jpeg] {
+        let header =
+            plantbranch::pipeline::decode::read_header(body, &DecodeLimits { max_pixels: 40_000_000 }).unwrap();
+        assert!(header.pixels() > 39_900_000 && header.pixels() <= 40_000_000, "{header:?}");
+    }
+    assert_eq!(app.post_raw(&fixture("setaria_small_plant_rgb.png"), "image/png", "?overlay=none").await.status(), 200);
+    let baseline = status_kib("VmRSS:");
+
+    let mut tasks = Vec::new();
+    for k in 0..24 {
+        let (body, content_type) = if k % 2 == 0 { (png.clone(), "image/png") } else { (jpeg.clone(), "image/jpeg") };
+        let (client, url) = (app.client.clone(), app.url("/v1/analyze?overlay=none"));
+        tasks.push(tokio::spawn(async move {
+            let response = client.post(url).header("content-type", content_type).body(body).send().await.unwrap();
+            response.status().as_u16()
+        }));
+    }
+    let mut statuses = Vec::new();
+    for task in tasks {
+        statuses.push(task.await.unwrap());
+    }
+    assert!(statuses.iter().all(|s| [200, 503].contains(s)), "{statuses:?}");
+    let ok = statuses.iter().filter(|&&s| s == 200).count();
+    assert!(ok >= 2, "{statuses:?}");
+    let peak = status_kib("VmHWM:");
+    // The plan's bound is the service's; this process also holds the two request bodies.
+    let bound = plan.bound_bytes(&config) + (png.len() + jpeg.len()) as u64;
+    println!(
+        "peak rss: {} MiB (baseline {} MiB; plan: {} slots, pixel budget {} MP, bound {} MiB of {} MiB); {ok} × 200, {} × 503",
+        peak / MIB,
+        baseline / MIB,
+        plan.slots,
+        plan.pixel_budget / 1_000_000,
+        bound / MIB,
+        DEPLOYMENT_MEMORY / MIB,
+        statuses.len() - ok
+    );
+    assert!(plan.bound_bytes(&config) <= DEPLOYMENT_MEMORY, "{plan:?}");
+    assert!(peak <= bound, "peak RSS {} MiB exceeds the bound {} MiB", peak / MIB, bound / MIB);
 }
 
 #[tokio::test]

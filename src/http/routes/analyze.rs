@@ -12,8 +12,8 @@ use crate::config::LimitsConfig;
 use crate::http::dto::{AnalyzeRequest, Representation};
 use crate::http::error::{ApiError, Problem};
 use crate::http::extractors::{read_analyze_body, read_analyze_head};
-use crate::http::state::{AppState, JobError};
-use crate::pipeline::decode::{DecodeLimits, decode_image_scaled, required_long_side_px};
+use crate::http::state::{AppState, JobError, analysis_weight_px};
+use crate::pipeline::decode::{DecodeLimits, decode_image_scaled, read_header, required_long_side_px};
 use crate::pipeline::{Control, OverlayMode, PipelineError, StageCapture, analyze_decoded};
 use crate::report::{AnalysisReport, build_report, encode_png};
 use crate::telemetry::Rejection;
@@ -137,8 +137,24 @@ pub async fn analyze(State(state): State<AppState>, req: Request) -> Result<Resp
     if representation == Representation::Png {
         options.overlay_mode = OverlayMode::Inline;
     }
+    // The header, read off the async workers (it walks the whole file for truncation), weighs the
+    // analysis before it may hold any pixel; the pixel budget bounds the analyses in flight.
+    let limits_px = DecodeLimits { max_pixels: limits.max_pixels };
+    let (header, image) = tokio::task::spawn_blocking(move || (read_header(&image, &limits_px), image))
+        .await
+        .map_err(|e| ApiError::Internal(format!("the header read failed: {e}")))?;
+    let weight = analysis_weight_px(&header?, &options);
+    // Waiting for pixels is queueing too: it counts against the analysis timeout.
+    let waiting_since = Instant::now();
+    let Some(pixels) = state.pixel_budget().reserve(weight, timeout).await else {
+        state.metrics().record_rejection(Rejection::Overloaded);
+        return Err(ApiError::Overloaded { retry_after_s: state.admission().retry_after_s() });
+    };
+    let timeout = timeout.saturating_sub(waiting_since.elapsed());
     let job_state = state.clone();
     let job = move |cancel: &std::sync::atomic::AtomicBool| -> Result<Answer, PipelineError> {
+        // The pixels are held until the job ends, whatever its outcome.
+        let _pixels = pixels;
         let t = Instant::now();
         // A large JPEG is decoded at reduced scale when the analysis and overlay sizes allow.
         let limits_px = DecodeLimits { max_pixels: limits.max_pixels };
