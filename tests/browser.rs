@@ -8,8 +8,12 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use image::{Rgb, RgbImage};
 use plantbranch::config::{ApiKeys, Config};
 use plantbranch::startup::Application;
+
+#[path = "common/exif.rs"]
+mod exif;
 
 const CHROMIUM: &str = "/usr/bin/chromium";
 const SETUP: &str = "run ./scripts/test.sh once: it installs Debian's chromium and `npm ci --prefix tests/browser`";
@@ -32,9 +36,10 @@ async fn run_spec(api_keys: ApiKeys, key: Option<&str>) -> String {
 
     let mut command = Command::new("node");
     command.arg(root().join("tests/browser/upload.spec.mjs")).env("PLANTBRANCH_URL", &base).env("CHROMIUM", CHROMIUM);
+    // The field checks (downscaling, the offline queue) run in the open run only.
     match key {
-        Some(key) => command.env("PLANTBRANCH_API_KEY", key),
-        None => command.env_remove("PLANTBRANCH_API_KEY"),
+        Some(key) => command.env("PLANTBRANCH_API_KEY", key).env_remove("PLANTBRANCH_BIG_PHOTO"),
+        None => command.env_remove("PLANTBRANCH_API_KEY").env("PLANTBRANCH_BIG_PHOTO", big_photo()),
     };
     let output = tokio::task::spawn_blocking(move || command.output()).await.unwrap().expect("node runs");
     let _ = stop.send(());
@@ -44,6 +49,20 @@ async fn run_spec(api_keys: ApiKeys, key: Option<&str>) -> String {
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(output.status.success(), "the browser test failed ({}):\n{stdout}\n{stderr}", output.status);
     stdout
+}
+
+/// A 12 MP phone photo: 4000 × 3000 stored, EXIF orientation 6 (shown 3000 × 4000), a few MB.
+fn big_photo() -> PathBuf {
+    let path = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("browser-12mp-orient6.jpg");
+    let photo = RgbImage::from_fn(4000, 3000, |x, y| {
+        // Texture that JPEG cannot squeeze to nothing, and a dark stem.
+        let noise = ((x.wrapping_mul(2_654_435_761) ^ y.wrapping_mul(40_503)) >> 7) as u8 % 48;
+        if (1900..1960).contains(&x) { Rgb([70, 50, 30]) } else { Rgb([150 + noise, 170 + noise / 2, 120 + noise]) }
+    });
+    let mut jpeg = Vec::new();
+    photo.write_with_encoder(image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, 90)).unwrap();
+    std::fs::write(&path, exif::with_exif_orientation(&jpeg, 6)).unwrap();
+    path
 }
 
 fn root() -> PathBuf {

@@ -5,7 +5,10 @@
 // Uploads tests/fixtures/original_image.jpg through the page's camera input (preset `default`), waits
 // for the count, checks it and the branch table against a direct POST /v1/analyze with the same
 // preset, checks the overlay image is shown at the overlay's natural size, saves
-// target/browser/upload.png, then switches the preset to `paper` and checks again.
+// target/browser/upload.png, then switches the preset to `paper` and checks again. Without API keys it
+// also checks the field behaviours: the 12 MP photo in PLANTBRANCH_BIG_PHOTO is sent downscaled to
+// 2048 px (the request body measured), or whole with "full resolution" ticked; a photo chosen while
+// the browser is offline is queued (IndexedDB) and shown waiting, then sent and shown once online.
 // Exits 0 on success, 1 with a message on failure. tests/browser.rs runs it against a real server.
 
 import assert from "node:assert/strict";
@@ -67,7 +70,10 @@ async function checkResult(page, preset) {
   assert.equal(await rows.count(), expected.branches.length, "one table row per branch");
   for (const [i, b] of expected.branches.entries()) {
     const cells = await rows.nth(i).locator("td").allTextContents();
-    assert.deepEqual(cells, [String(b.id), b.angle_deg.toFixed(1), b.length_px.toFixed(1)], `row ${i + 1}`);
+    // Order and path length (DESIGN §4a) show "—" where the analysis has none.
+    const order = Number.isInteger(b.order) ? String(b.order) : "—";
+    const path = typeof b.path_length_px === "number" ? b.path_length_px.toFixed(1) : "—";
+    assert.deepEqual(cells, [String(b.id), b.angle_deg.toFixed(1), b.length_px.toFixed(1), order, path], `row ${i + 1}`);
     const swatch = await rows.nth(i).locator(".swatch").evaluate((el) => getComputedStyle(el).backgroundColor);
     const [r, g, bl] = [1, 3, 5].map((k) => parseInt(b.color.slice(k, k + 2), 16));
     assert.equal(swatch, `rgb(${r}, ${g}, ${bl})`, `row ${i + 1} swatch is the branch colour ${b.color}`);
@@ -86,6 +92,78 @@ async function checkResult(page, preset) {
   assert.ok(shown.complete && shown.box > 100, `the overlay is rendered (${shown.box} CSS px wide)`);
   assert.deepEqual({ width: shown.width, height: shown.height }, pngSize(expected.overlay_png), "the overlay's natural size");
   return count;
+}
+
+/** The size of the body of a request the page sent. */
+async function bodySize(request) {
+  const body = request.postDataBuffer();
+  if (body) return body.length;
+  const length = Number((await request.allHeaders())["content-length"]);
+  assert.ok(Number.isFinite(length) && length > 0, "the upload's size is known");
+  return length;
+}
+
+/** Waits for the next POST /v1/analyze the page sends and its answer; returns both. */
+async function nextUpload(page, act) {
+  const sent = page.waitForRequest((r) => r.method() === "POST" && r.url().endsWith("/v1/analyze"), { timeout: 60_000 });
+  const answered = page.waitForResponse((r) => r.url().endsWith("/v1/analyze"), { timeout: 120_000 });
+  await act();
+  const request = await sent;
+  const size = await bodySize(request);
+  const response = await answered;
+  assert.equal(response.status(), 200, `the upload was answered ${response.status()}`);
+  return { size, report: await response.json() };
+}
+
+/** The field behaviours: a big photo is downscaled before sending; offline photos wait and go out by themselves. */
+async function fieldChecks(page) {
+  const big = process.env.PLANTBRANCH_BIG_PHOTO;
+  assert.ok(big, "tests/browser.rs passes a 12 MP photo in PLANTBRANCH_BIG_PHOTO");
+  const bigBytes = readFileSync(big).length;
+  // Back to the default preset: the page re-sends the current photo; let that upload finish first.
+  await nextUpload(page, () => page.selectOption("#preset", "default"));
+  await page.waitForFunction(() => document.getElementById("count").textContent !== "", null, { timeout: 60_000 });
+  const camera = page.locator("#camera");
+
+  // 4000 × 3000 stored, EXIF orientation 6 (shown 3000 × 4000): sent as a 1536 × 2048 JPEG.
+  const small = await nextUpload(page, () => camera.setInputFiles(big));
+  assert.ok(small.size < bigBytes / 3, `the upload is ${small.size} bytes, the photo ${bigBytes}`);
+  assert.ok(Math.max(small.report.image.width, small.report.image.height) <= 2048, JSON.stringify(small.report.image));
+  assert.deepEqual([small.report.image.width, small.report.image.height], [1536, 2048], "upright, long side 2048 px");
+  await page.waitForFunction(() => document.getElementById("count").textContent !== "", null, { timeout: 60_000 });
+
+  // Ticked "full resolution": the photo as taken.
+  await page.locator("#full-resolution").check();
+  const full = await nextUpload(page, () => camera.setInputFiles(big));
+  assert.ok(full.size >= bigBytes, `full resolution sends the whole photo (${full.size} of ${bigBytes} bytes)`);
+  assert.deepEqual([full.report.image.width, full.report.image.height], [3000, 4000]);
+  await page.locator("#full-resolution").uncheck();
+
+  // Offline: the photo is queued and shown waiting; back online, it is sent and its result shown.
+  const expected = await directAnalysis("default");
+  await page.waitForFunction(() => document.querySelectorAll("#queue li").length === 0, null, { timeout: 60_000 });
+  await page.context().setOffline(true);
+  await camera.setInputFiles(fixture);
+  await page.waitForFunction(() => document.querySelector("#queue li .state")?.textContent === "waiting", null, { timeout: 30_000 });
+  assert.equal(await page.locator("#count").textContent(), "", "nothing is shown before the photo is sent");
+  assert.match(await page.locator("#network").textContent(), /Offline/);
+  // The queue is on the device (IndexedDB), not only in the page's memory.
+  const stored = await page.evaluate(() => new Promise((resolve) => {
+    const open = indexedDB.open("plantbranch");
+    open.onsuccess = () => {
+      const r = open.result.transaction("queue").objectStore("queue").getAll();
+      r.onsuccess = () => resolve(r.result.map((e) => ({ name: e.name, size: e.blob.size })));
+    };
+  }));
+  assert.equal(stored.length, 1, `one photo is queued in IndexedDB: ${JSON.stringify(stored)}`);
+  assert.equal(stored[0].size, readFileSync(fixture).length, "a photo within 2048 px is sent as taken");
+  await page.context().setOffline(false);
+  await page.waitForFunction(() => document.getElementById("count").textContent !== "", null, { timeout: 60_000 });
+  assert.equal(Number(await page.locator("#count").textContent()), expected.count, "the queued photo's result is shown");
+  await page.waitForFunction(() => document.querySelectorAll("#queue li").length === 0, null, { timeout: 30_000 });
+  assert.ok(await page.locator("#history li").count() >= 3, "the last results are kept on the device");
+  console.log(`field checks OK: 12 MP photo (${bigBytes} bytes) sent as ${small.size} bytes, ` +
+    `${small.report.image.width} × ${small.report.image.height} px; an offline photo was sent once online`);
 }
 
 // A fresh profile each run (playwright passes it as --user-data-dir); a tablet in portrait.
@@ -151,6 +229,8 @@ try {
   // Another preset re-analyses the same photo.
   await page.selectOption("#preset", "paper");
   const second = await checkResult(page, "paper");
+
+  if (!apiKey) await fieldChecks(page);
 
   assert.ok(requests.every((u) => u.startsWith(base) || u.startsWith("data:") || u.startsWith("blob:")),
     `no request leaves the service: ${requests.filter((u) => !u.startsWith(base)).join(", ")}`);
