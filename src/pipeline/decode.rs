@@ -231,8 +231,8 @@ fn decode_error(e: image::ImageError) -> PipelineError {
 
 /// Refuses an upload whose bytes end before the structure its header announces does: the check runs
 /// on the container, before any decoder, because the decoders do not all fail on a short read —
-/// `zune-jpeg` and `jpeg-decoder` fill the missing rows of a baseline JPEG with grey and decode a
-/// cut progressive JPEG to a blur of the scans that arrived, both without an error.
+/// `image`'s JPEG decoder fills the missing rows of a baseline JPEG with grey and decodes a cut
+/// progressive JPEG to a blur of the scans that arrived, both without an error (DESIGN.md §2).
 ///
 /// - JPEG: the markers are walked (segments by their lengths, entropy-coded data to the next
 ///   marker) up to the end-of-image marker EOI (ITU-T T.81 §B.2.1); none before the bytes end is
