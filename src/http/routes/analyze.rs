@@ -12,8 +12,8 @@ use crate::config::LimitsConfig;
 use crate::http::dto::{AnalyzeRequest, Representation};
 use crate::http::error::{ApiError, Problem};
 use crate::http::extractors::{read_analyze_body, read_analyze_head};
-use crate::http::state::{AppState, JobError};
-use crate::pipeline::decode::{DecodeLimits, decode_image_scaled, required_long_side_px};
+use crate::http::state::{AppState, JobError, analysis_weight_px};
+use crate::pipeline::decode::{DecodeLimits, decode_image_scaled, read_header, required_long_side_px};
 use crate::pipeline::{Control, OverlayMode, PipelineError, StageCapture, analyze_decoded};
 use crate::report::{AnalysisReport, build_report, encode_png};
 use crate::telemetry::Rejection;
@@ -63,7 +63,7 @@ struct Answer {
                 (AnalysisReport = "application/json"),
                 ("image/png"),
             )),
-        (status = 400, description = "A parameter is unknown, malformed or out of range, or the multipart body is malformed",
+        (status = 400, description = "A parameter is unknown, malformed or out of range, or the multipart body is malformed or has no `image` part (the detail names the parts sent)",
             body = Problem, content_type = "application/problem+json",
             example = json!({"type": "https://plantbranch.dev/problems/invalid-parameter", "title": "Invalid parameter",
                              "status": 400, "detail": "invalid parameter `beta` = -1: allowed a finite number > 0"})),
@@ -80,10 +80,15 @@ struct Answer {
         (status = 413, description = "The body exceeds the byte limit", body = Problem, content_type = "application/problem+json",
             example = json!({"type": "https://plantbranch.dev/problems/body-too-large", "title": "Request body too large",
                              "status": 413, "detail": "the request body exceeds the limit of 20971520 bytes"})),
-        (status = 415, description = "Not an image content type, no `image` part, undecodable bytes or an unsupported format (HEIC)",
+        (status = 415, description = "Not an image content type, undecodable bytes or an unsupported format (HEIC): type `…/problems/unsupported-media-type`; \
+            an image whose data ends early (an upload cut off: a JPEG without its end-of-image marker, a PNG without its last chunks): type `…/problems/truncated-image`, never analysed",
             body = Problem, content_type = "application/problem+json",
-            example = json!({"type": "https://plantbranch.dev/problems/unsupported-media-type", "title": "Unsupported media type",
-                             "status": 415, "detail": "unsupported image format: not a recognised image; send JPEG, PNG, WebP, TIFF or BMP"})),
+            examples(
+                ("unsupported" = (value = json!({"type": "https://plantbranch.dev/problems/unsupported-media-type", "title": "Unsupported media type",
+                    "status": 415, "detail": "unsupported image format: not a recognised image; send JPEG, PNG, WebP, TIFF or BMP"}))),
+                ("truncated" = (value = json!({"type": "https://plantbranch.dev/problems/truncated-image", "title": "Truncated image",
+                    "status": 415, "detail": "the image is truncated: the Jpeg data ends after 56680 bytes, before the end of a scan; the upload was cut off, send the whole file"}))),
+            )),
         (status = 422, description = "More pixels than allowed (checked from the header) or too small to analyse",
             body = Problem, content_type = "application/problem+json",
             example = json!({"type": "https://plantbranch.dev/problems/image-too-large", "title": "Image too large", "status": 422,
@@ -132,8 +137,24 @@ pub async fn analyze(State(state): State<AppState>, req: Request) -> Result<Resp
     if representation == Representation::Png {
         options.overlay_mode = OverlayMode::Inline;
     }
+    // The header, read off the async workers (it walks the whole file for truncation), weighs the
+    // analysis before it may hold any pixel; the pixel budget bounds the analyses in flight.
+    let limits_px = DecodeLimits { max_pixels: limits.max_pixels };
+    let (header, image) = tokio::task::spawn_blocking(move || (read_header(&image, &limits_px), image))
+        .await
+        .map_err(|e| ApiError::Internal(format!("the header read failed: {e}")))?;
+    let weight = analysis_weight_px(&header?, &options);
+    // Waiting for pixels is queueing too: it counts against the analysis timeout.
+    let waiting_since = Instant::now();
+    let Some(pixels) = state.pixel_budget().reserve(weight, timeout).await else {
+        state.metrics().record_rejection(Rejection::Overloaded);
+        return Err(ApiError::Overloaded { retry_after_s: state.admission().retry_after_s() });
+    };
+    let timeout = timeout.saturating_sub(waiting_since.elapsed());
     let job_state = state.clone();
     let job = move |cancel: &std::sync::atomic::AtomicBool| -> Result<Answer, PipelineError> {
+        // The pixels are held until the job ends, whatever its outcome.
+        let _pixels = pixels;
         let t = Instant::now();
         // A large JPEG is decoded at reduced scale when the analysis and overlay sizes allow.
         let limits_px = DecodeLimits { max_pixels: limits.max_pixels };
