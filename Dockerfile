@@ -5,6 +5,9 @@ WORKDIR /src
 COPY Cargo.toml Cargo.lock ./
 COPY src ./src
 COPY benches ./benches
+# A workspace member: cargo loads its manifest even when building the service alone.
+COPY eval/Cargo.toml ./eval/Cargo.toml
+COPY eval/src ./eval/src
 RUN cargo build --release --locked --bin plantbranch
 
 # Run: distroless with glibc and libgcc, non-root, nothing but the binary.
