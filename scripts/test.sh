@@ -20,7 +20,7 @@ fi
 # The running service fuzzed against its OpenAPI document (schemathesis, PyPI, in a venv).
 ./scripts/schemathesis.sh
 
-cargo test --locked --all-targets "$@"
+cargo test --locked --workspace --all-targets "$@"
 
 # Bounded cargo-fuzz runs of decode+analyze and of parameter parsing (needs nightly; skipped without).
 FUZZ_SECONDS="${FUZZ_SECONDS:-30}" ./scripts/fuzz.sh

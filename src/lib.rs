@@ -10,12 +10,14 @@
 //! - [`params`]: the parameter keys shared by the CLI, the query string and the `params` JSON.
 //! - [`report`]: the analysis JSON.
 //! - [`cli`]: `plantbranch analyze`.
-//! - [`eval`]: the evaluation harness: synthetic plant scenes with exact ground truth and a scorer.
 //! - [`npy`]: numpy `.npy` reading and writing for stage dumps and reference arrays.
 //! - [`config`]: `plantbranch serve` flags and environment variables, resolved into settings.
 //! - [`http`]: the HTTP service — router, layers, problem+json errors, DTOs, OpenAPI, handlers.
 //! - [`startup`]: `Application::build` → `port` → `run_until_stopped`; graceful shutdown.
 //! - [`telemetry`]: request logs (`tracing`, text or JSON) and Prometheus metrics.
+//!
+//! The evaluation harness (synthetic scenes, scorers, real roots) is the workspace crate
+//! `plantbranch-eval` (`eval/`), not part of this library.
 
 /// The allocator of every binary built with this crate (service, CLI, examples, tests, benches):
 /// mimalloc reuses freed pages, where glibc's malloc returned the request-sized buffers (the
@@ -29,7 +31,6 @@ static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 pub mod cli;
 pub mod config;
-pub mod eval;
 pub mod http;
 pub mod npy;
 pub mod params;
@@ -37,3 +38,5 @@ pub mod pipeline;
 pub mod report;
 pub mod startup;
 pub mod telemetry;
+#[doc(hidden)]
+pub mod test_noise;

@@ -24,11 +24,7 @@ use std::path::{Path, PathBuf};
 
 use plantbranch::pipeline::definitions::Point;
 
-/// The tolerance of the root scorer for a `width × height` photo, pixels:
-/// max(6 px, 0.6 % of the diagonal).
-pub fn tolerance_px(width: u32, height: u32) -> f64 {
-    (0.006 * f64::from(width).hypot(f64::from(height))).max(6.0)
-}
+pub use crate::polyline::{length_within, tolerance_px};
 
 /// Why an RSML file could not be read.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -115,106 +111,6 @@ pub fn parse_rsml(text: &str) -> Result<Vec<Vec<Point>>, RsmlError> {
         return Err(RsmlError("`<root>` not closed".into()));
     }
     Ok(roots)
-}
-
-/// Length of a polyline, pixels.
-pub fn path_length_px(polyline: &[Point]) -> f64 {
-    polyline.windows(2).map(|w| w[0].distance(w[1])).sum()
-}
-
-/// Samples of a polyline every ≤ `step_px`: the midpoints of equal pieces of each segment, each
-/// with the length it stands for (they sum to the polyline's length).
-pub fn sample_polyline(polyline: &[Point], step_px: f64) -> Vec<(Point, f64)> {
-    let mut out = Vec::new();
-    for w in polyline.windows(2) {
-        let (a, b) = (w[0], w[1]);
-        let len = a.distance(b);
-        if len == 0.0 {
-            continue;
-        }
-        let n = (len / step_px).ceil().max(1.0) as usize;
-        for k in 0..n {
-            let t = (k as f64 + 0.5) / n as f64;
-            out.push((Point::new(a.x + (b.x - a.x) * t, a.y + (b.y - a.y) * t), len / n as f64));
-        }
-    }
-    out
-}
-
-/// The segments of a set of polylines in a uniform grid, to answer "is a point within `reach` of
-/// any of them?" by looking at one cell.
-pub struct NearIndex {
-    reach: f64,
-    cell: f64,
-    origin: Point,
-    columns: usize,
-    rows: usize,
-    cells: Vec<Vec<(Point, Point)>>,
-}
-
-impl NearIndex {
-    /// Indexes the segments of `polylines` for queries with distance ≤ `reach` pixels.
-    pub fn new(polylines: &[Vec<Point>], reach: f64) -> NearIndex {
-        let segments: Vec<(Point, Point)> = polylines
-            .iter()
-            .flat_map(|p| p.windows(2).map(|w| (w[0], w[1])))
-            .chain(polylines.iter().filter(|p| p.len() == 1).map(|p| (p[0], p[0])))
-            .collect();
-        let cell = reach.max(1.0) * 2.0;
-        let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
-        for &(a, b) in &segments {
-            x0 = x0.min(a.x.min(b.x));
-            y0 = y0.min(a.y.min(b.y));
-            x1 = x1.max(a.x.max(b.x));
-            y1 = y1.max(a.y.max(b.y));
-        }
-        if segments.is_empty() {
-            return NearIndex { reach, cell, origin: Point::new(0.0, 0.0), columns: 0, rows: 0, cells: Vec::new() };
-        }
-        let origin = Point::new(x0 - reach, y0 - reach);
-        let columns = (((x1 + reach - origin.x) / cell).floor() as usize + 1).min(1 << 16);
-        let rows = (((y1 + reach - origin.y) / cell).floor() as usize + 1).min(1 << 16);
-        let mut cells = vec![Vec::new(); columns * rows];
-        for &(a, b) in &segments {
-            let c0 = ((a.x.min(b.x) - reach - origin.x) / cell).floor().max(0.0) as usize;
-            let c1 = (((a.x.max(b.x) + reach - origin.x) / cell).floor() as usize).min(columns - 1);
-            let r0 = ((a.y.min(b.y) - reach - origin.y) / cell).floor().max(0.0) as usize;
-            let r1 = (((a.y.max(b.y) + reach - origin.y) / cell).floor() as usize).min(rows - 1);
-            for r in r0..=r1 {
-                for c in c0..=c1 {
-                    cells[r * columns + c].push((a, b));
-                }
-            }
-        }
-        NearIndex { reach, cell, origin, columns, rows, cells }
-    }
-
-    /// Whether `p` lies within `reach` (inclusive) of an indexed segment.
-    pub fn is_near(&self, p: Point) -> bool {
-        let (cx, cy) = ((p.x - self.origin.x) / self.cell, (p.y - self.origin.y) / self.cell);
-        if self.columns == 0 || cx < 0.0 || cy < 0.0 || cx >= self.columns as f64 || cy >= self.rows as f64 {
-            return false;
-        }
-        self.cells[cy as usize * self.columns + cx as usize]
-            .iter()
-            .any(|&(a, b)| p.distance_to_segment(a, b) <= self.reach)
-    }
-}
-
-/// The share of `polylines`' length within `reach` of `reference` (0 when `polylines` have no
-/// length), and that length in pixels.
-pub fn length_within(polylines: &[Vec<Point>], reference: &[Vec<Point>], reach: f64) -> (f64, f64) {
-    let index = NearIndex::new(reference, reach);
-    let (mut near, mut total) = (0.0, 0.0);
-    for p in polylines {
-        for (q, w) in sample_polyline(p, 1.0) {
-            total += w;
-            if index.is_near(q) {
-                near += w;
-            }
-        }
-    }
-    (if total > 0.0 { near / total } else { 0.0 }, total)
 }
 
 /// The scores of one photo.
@@ -378,6 +274,7 @@ pub fn markdown_photo_rows(label: &str, scores: &[PhotoScore]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::polyline::sample_polyline;
 
     fn line(x0: f64, y0: f64, x1: f64, y1: f64) -> Vec<Point> {
         vec![Point::new(x0, y0), Point::new(x1, y1)]

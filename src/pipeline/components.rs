@@ -162,7 +162,7 @@ pub fn remove_small_components_reference(mask: &Mask, options: &SizeFilterOption
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::eval::rng::SplitMix64;
+    use crate::test_noise::SplitMix64;
 
     fn mask_from_ascii(rows: &[&str]) -> Mask {
         let w = rows[0].len() as u32;

@@ -510,7 +510,7 @@ pub(super) fn pixels_in_bin(mask: &Mask, acc: &Accumulator, peak: &Peak, out: &m
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::eval::rng::SplitMix64;
+    use crate::test_noise::SplitMix64;
     use image::GrayImage;
 
     /// A mask from ASCII art: `#` is foreground, `.` background, one string per row.

@@ -182,7 +182,7 @@ pub fn fit_within(w: u32, h: u32, max_side: u32) -> Option<(u32, u32)> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::eval::rng::SplitMix64;
+    use crate::test_noise::SplitMix64;
     use image::Rgb;
 
     #[test]

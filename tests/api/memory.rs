@@ -8,7 +8,7 @@ use std::process::Command;
 use std::time::Duration;
 
 use image::RgbImage;
-use plantbranch::eval::rng::SplitMix64;
+use plantbranch::test_noise::SplitMix64;
 
 use crate::helpers::*;
 

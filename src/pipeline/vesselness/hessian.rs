@@ -479,7 +479,7 @@ fn to_image(w: usize, h: usize, data: Vec<f32>) -> GrayF32 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::eval::rng::SplitMix64;
+    use crate::test_noise::SplitMix64;
     use image::Luma;
 
     fn pseudo_random_image(w: u32, h: u32, seed: u32) -> GrayF32 {

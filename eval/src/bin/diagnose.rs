@@ -1,7 +1,7 @@
 //! Lists, per harness photo, what a preset found and missed: the tool for reading the harness's
 //! failures one by one (README, accuracy section).
 //!
-//! `cargo run --release --example diagnose -- [--scenes 20] [--seed 1] [--base default] \
+//! `cargo run --release -p plantbranch-eval --bin diagnose -- [--scenes 20] [--seed 1] [--base default] \
 //!   [--set "k=v;k=v"] [--only-wrong] [--overlays DIR]` — one block per photo: the true and found
 //! counts, every unmatched found segment (with the nearest non-plant edge) and every missed true
 //! branch. `--overlays DIR` writes each listed photo (JPEG) and
@@ -15,13 +15,13 @@ use std::path::PathBuf;
 use clap::Parser;
 use image::Rgb;
 use imageproc::drawing::draw_line_segment_mut;
-use plantbranch::eval::LIGHT_LEVELS;
-use plantbranch::eval::scene::{NonPlantEdge, Scene, SizeSet, scene_specs};
-use plantbranch::eval::score::{Segment, TOLERANCE, angle_difference_deg, match_segments};
 use plantbranch::params::{RawValue, options_from_pairs};
 use plantbranch::pipeline::branches::Branch;
 use plantbranch::pipeline::definitions::{Point, direction_deg};
 use plantbranch::pipeline::{OverlayMode, analyze};
+use plantbranch_eval::LIGHT_LEVELS;
+use plantbranch_eval::scene::{NonPlantEdge, Scene, SizeSet, scene_specs};
+use plantbranch_eval::score::{Segment, TOLERANCE, angle_difference_deg, match_segments};
 
 #[derive(Debug, Parser)]
 struct Args {

@@ -1,17 +1,21 @@
 //! Scores the presets on seeded synthetic plant photos and prints Markdown tables.
 //!
-//! `cargo run --release --example eval -- [--scenes 60] [--seed 2013] [--sizes small|all]
-//! [--preset paper|default|both] [--write DIR]`
+//! `cargo run --release -p plantbranch-eval --bin eval -- [--scenes 60] [--seed 2013] [--sizes small|all]
+//! [--preset paper|default|both] [--write DIR] ["KEY=VALUE;…" …]` (each positional argument is a
+//! row of its own instead of `--preset`, e.g. `preset=default;model=lines` `preset=default;model=skeleton`)
 //!
-//! Metric definitions: the `plantbranch::eval` module docs.
+//! Metric definitions: the `plantbranch_eval` crate docs.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, ValueEnum};
-use plantbranch::eval::scene::{Photo, Scene, SizeSet, scene_specs};
-use plantbranch::eval::{LIGHT_LEVELS, evaluate_with, markdown_table, markdown_table_by_light, markdown_table_by_size};
 use plantbranch::pipeline::Options;
+use plantbranch_eval::scene::{Photo, Scene, SizeSet, scene_specs};
+use plantbranch_eval::{
+    LIGHT_LEVELS, evaluate_with, markdown_table, markdown_table_by_light, markdown_table_by_size,
+    options_from_overrides,
+};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum Sizes {
@@ -43,6 +47,9 @@ struct Args {
     /// Which preset(s) to score.
     #[arg(long, value_enum, default_value_t = Which::Both)]
     preset: Which,
+    /// Rows instead of `--preset`: each `KEY=VALUE;KEY=VALUE` (keys as in the API, `preset` among
+    /// them), e.g. `preset=paper` `preset=default`.
+    variants: Vec<String>,
     /// Also write every photo (JPEG, exactly as scored) and its ground truth (JSON) into DIR.
     #[arg(long, value_name = "DIR")]
     write: Option<PathBuf>,
@@ -65,6 +72,17 @@ fn main() -> ExitCode {
         Which::Default => vec![Options::default_preset()],
         Which::Both => vec![Options::paper(), Options::default_preset()],
     };
+    let presets = if args.variants.is_empty() {
+        presets
+    } else {
+        match args.variants.iter().map(|v| options_from_overrides([v.as_str()])).collect::<Result<Vec<_>, _>>() {
+            Ok(p) => p,
+            Err(e) => {
+                eprintln!("eval: {e}");
+                return ExitCode::FAILURE;
+            }
+        }
+    };
     let sizes = match args.sizes {
         Sizes::Small => SizeSet::Small,
         Sizes::All => SizeSet::All,
@@ -84,7 +102,10 @@ fn main() -> ExitCode {
             write_errors.lock().expect("no panics while holding the lock").push(e.to_string());
         }
     };
-    let evaluation = evaluate_with(&specs, &presets, &LIGHT_LEVELS, &visit);
+    let mut evaluation = evaluate_with(&specs, &presets, &LIGHT_LEVELS, &visit);
+    for (report, variant) in evaluation.reports.iter_mut().zip(&args.variants) {
+        report.label = format!("`{variant}`");
+    }
 
     let sizes_name = match sizes {
         SizeSet::Small => "small",
@@ -106,7 +127,7 @@ fn main() -> ExitCode {
     println!();
     for r in &evaluation.reports {
         if r.failures > 0 {
-            println!("{}: {} images failed to analyse (scored as none found)", r.preset.as_str(), r.failures);
+            println!("{}: {} images failed to analyse (scored as none found)", r.label, r.failures);
         }
     }
     println!(

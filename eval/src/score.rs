@@ -15,17 +15,24 @@
 //!   smaller angle difference, then lower indices).
 //! - **segment precision** = matched found / all found and **segment recall** = matched true / all
 //!   true, both micro-averaged (totals over the whole set). Precision is 0 when nothing was found.
+//! - **length recall / precision, branch recall / precision** (DESIGN.md §4a): the polyline
+//!   definitions of [`polyline`](crate::polyline), with the tolerance
+//!   [`tolerance_px`](crate::polyline::tolerance_px) of the image's size; length recall = true
+//!   centreline length within the tolerance of a found polyline / all true length, length
+//!   precision = found length within the tolerance of a true centreline / all found length, branch
+//!   recall / precision = one-to-one polyline matches / true / found branches; all micro-averaged.
 //! - **illumination stability**: share of scenes whose found count at the lowest light level equals
 //!   the found count at the highest (35% and 100% in the standard set). It says nothing of
 //!   correctness: a detector that always finds nothing is perfectly stable.
 
 use serde::{Deserialize, Serialize};
 
-use super::scene::TrueBranch;
-use crate::pipeline::branches::Branch;
-use crate::pipeline::definitions::{Point, direction_deg};
+use crate::polyline::{match_polylines, near_length};
+use crate::scene::TrueBranch;
+use plantbranch::pipeline::branches::Branch;
+use plantbranch::pipeline::definitions::{Point, direction_deg};
 
-/// A found segment, in the photo's pixels (see [`definitions`](crate::pipeline::definitions)).
+/// A found segment, in the photo's pixels (see [`definitions`](plantbranch::pipeline::definitions)).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Segment {
     /// One end.
@@ -112,7 +119,7 @@ pub fn detection_percentage(found: usize, true_count: usize) -> f64 {
 }
 
 /// The outcome on one image.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct ImageScore {
     /// Scene index.
     pub scene: usize,
@@ -124,13 +131,32 @@ pub struct ImageScore {
     pub found_count: usize,
     /// One-to-one matched pairs.
     pub matched: usize,
+    /// Length of the true centrelines, pixels (0 until [`ImageScore::with_polylines`]).
+    pub true_length_px: f64,
+    /// Length of the found polylines, pixels.
+    pub found_length_px: f64,
+    /// True centreline length within the tolerance of a found polyline, pixels.
+    pub recalled_length_px: f64,
+    /// Found length within the tolerance of a true centreline, pixels.
+    pub precise_length_px: f64,
+    /// One-to-one polyline matches.
+    pub branches_matched: usize,
 }
 
 impl ImageScore {
     /// Scores `found` against `truth` with [`TOLERANCE`].
     pub fn new(scene: usize, light: f64, found: &[Segment], truth: &[TrueBranch]) -> ImageScore {
         let matched = match_segments(found, truth, &TOLERANCE).len();
-        ImageScore { scene, light, true_count: truth.len(), found_count: found.len(), matched }
+        ImageScore { scene, light, true_count: truth.len(), found_count: found.len(), matched, ..ImageScore::default() }
+    }
+
+    /// Adds the polyline scores of `found` centrelines against `truth` within `tolerance_px`.
+    pub fn with_polylines(self, found: &[Vec<Point>], truth: &[TrueBranch], tolerance_px: f64) -> ImageScore {
+        let truth: Vec<Vec<Point>> = truth.iter().map(TrueBranch::polyline).collect();
+        let (recalled_length_px, true_length_px) = near_length(&truth, found, tolerance_px);
+        let (precise_length_px, found_length_px) = near_length(found, &truth, tolerance_px);
+        let branches_matched = match_polylines(found, &truth, tolerance_px).len();
+        ImageScore { true_length_px, found_length_px, recalled_length_px, precise_length_px, branches_matched, ..self }
     }
 }
 
@@ -158,6 +184,14 @@ pub struct Summary {
     pub found_total: usize,
     /// Total matched pairs.
     pub matched_total: usize,
+    /// Recalled true length / true length (0 when there is none).
+    pub length_recall: f64,
+    /// Precise found length / found length (0 when nothing was found).
+    pub length_precision: f64,
+    /// Polyline-matched branches / true branches.
+    pub branch_recall: f64,
+    /// Polyline-matched branches / found branches (0 when nothing was found).
+    pub branch_precision: f64,
 }
 
 /// Aggregates per-image scores. An empty input gives zeros.
@@ -168,6 +202,9 @@ pub fn summarize(scores: &[ImageScore]) -> Summary {
     let found_total: usize = scores.iter().map(|s| s.found_count).sum();
     let matched_total: usize = scores.iter().map(|s| s.matched).sum();
     let ratio = |a: usize, b: usize| if b == 0 { 0.0 } else { a as f64 / b as f64 };
+    let total = |f: &dyn Fn(&ImageScore) -> f64| scores.iter().map(f).sum::<f64>();
+    let share = |a: f64, b: f64| if b > 0.0 { a / b } else { 0.0 };
+    let branches_matched: usize = scores.iter().map(|s| s.branches_matched).sum();
     Summary {
         images: n,
         exact_count_rate: mean(&|s| f64::from(u8::from(s.found_count == s.true_count))),
@@ -179,6 +216,10 @@ pub fn summarize(scores: &[ImageScore]) -> Summary {
         true_total,
         found_total,
         matched_total,
+        length_recall: share(total(&|s| s.recalled_length_px), total(&|s| s.true_length_px)),
+        length_precision: share(total(&|s| s.precise_length_px), total(&|s| s.found_length_px)),
+        branch_recall: ratio(branches_matched, true_total),
+        branch_precision: ratio(branches_matched, found_total),
     }
 }
 

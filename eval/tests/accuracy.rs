@@ -1,24 +1,24 @@
 //! Accuracy regression on synthetic plant photos, and checks of the scorer and the generator.
 //!
 //! The regression set is the first [`SCENES`] scenes of the headline set (seed 2013, small sizes)
-//! at the three light levels; `cargo run --release --example eval` prints the full table. Floors
+//! at the three light levels; `cargo run --release -p plantbranch-eval --bin eval` prints the full table. Floors
 //! are set a little (≈ 0.05) under the values measured when they were last raised; raise them when
 //! the detector improves, never above the measured value.
 
-use plantbranch::eval::scene::{BranchKind, Scene, SizeSet, TrueBranch, scene_specs};
-use plantbranch::eval::score::{
-    ImageScore, Segment, TOLERANCE, detection_percentage, illumination_stability, match_segments, summarize,
-};
-use plantbranch::eval::{LIGHT_LEVELS, evaluate, markdown_table, markdown_table_by_light};
 use plantbranch::pipeline::definitions::Point;
 use plantbranch::pipeline::{Options, Preset};
+use plantbranch_eval::scene::{BranchKind, Scene, SizeSet, TrueBranch, scene_specs};
+use plantbranch_eval::score::{
+    ImageScore, Segment, TOLERANCE, detection_percentage, illumination_stability, match_segments, summarize,
+};
+use plantbranch_eval::{LIGHT_LEVELS, evaluate, markdown_table, markdown_table_by_light};
 
 const SEED: u64 = 2013;
 const SCENES: usize = 12;
 
 /// Floors for the `default` preset on the regression set. Rates are ≈ 0.05 under the measured
 /// value, the percentage 5 points under, the count error 0.25 over; measured values in the comments
-/// (`cargo test --release --test accuracy -- --nocapture` prints them).
+/// (`cargo test --release -p plantbranch-eval --test accuracy -- --nocapture` prints them).
 struct Floors {
     exact_count_rate: f64,
     mean_detection_pct: f64,
@@ -79,7 +79,7 @@ fn the_generator_is_deterministic_and_thread_count_independent() {
     // The saved ground truth reads back (serde_json's float parsing may differ in the last bit).
     let truth = Scene::generate(&spec).truth;
     let json = serde_json::to_string(&truth).unwrap();
-    let back: plantbranch::eval::scene::GroundTruth = serde_json::from_str(&json).unwrap();
+    let back: plantbranch_eval::scene::GroundTruth = serde_json::from_str(&json).unwrap();
     assert_eq!((back.count, back.branches.len(), back.jpeg_quality), (truth.count, truth.count, truth.jpeg_quality));
     for (a, b) in back.branches.iter().zip(&truth.branches) {
         assert_eq!(a.kind, b.kind);
@@ -131,6 +131,23 @@ fn perfect_detection_scores_one() {
     let s = summarize(&[score]);
     assert_eq!((s.exact_count_rate, s.mean_detection_pct, s.mean_abs_count_error), (1.0, 100.0, 0.0));
     assert_eq!((s.precision, s.recall), (1.0, 1.0));
+    // The polyline scores of the same answer (straight branches are 2-point polylines).
+    let polylines: Vec<Vec<Point>> = t.iter().map(TrueBranch::polyline).collect();
+    let s = summarize(&[score.with_polylines(&polylines, &t, 6.0)]);
+    assert_eq!((s.length_recall, s.length_precision, s.branch_recall, s.branch_precision), (1.0, 1.0, 1.0, 1.0));
+    // Half of a side branch missing: its length is missed, the branch still matches (≥ half each way).
+    let mut cut = polylines.clone();
+    cut[1] = vec![t[1].start, Point::new((t[1].start.x + t[1].end.x) / 2.0, (t[1].start.y + t[1].end.y) / 2.0)];
+    cut.pop();
+    let s = summarize(&[ImageScore::new(0, 1.0, &as_found(&t), &t).with_polylines(&cut, &t, 6.0)]);
+    let total: f64 = t.iter().map(TrueBranch::length_px).sum();
+    let missed = t[1].length_px() / 2.0 + t[2].length_px();
+    // A little more is recalled than drawn: the missed pieces' ends lie within the tolerance of the
+    // stem and of the kept half (≈ 6 px each).
+    let drawn = (total - missed) / total;
+    assert!((drawn..drawn + 0.03).contains(&s.length_recall), "{} vs {drawn}", s.length_recall);
+    assert_eq!(s.length_precision, 1.0);
+    assert!((s.branch_recall - 2.0 / 3.0).abs() < 1e-12);
 }
 
 #[test]
@@ -223,7 +240,8 @@ fn percentage_of_detection_reproduces_the_papers_table_1() {
 
 #[test]
 fn illumination_stability_compares_the_darkest_with_the_brightest() {
-    let score = |scene, light, found_count| ImageScore { scene, light, true_count: 5, found_count, matched: 0 };
+    let score =
+        |scene, light, found_count| ImageScore { scene, light, true_count: 5, found_count, ..ImageScore::default() };
     let scores = [
         score(0, 1.0, 5),
         score(0, 0.6, 2),

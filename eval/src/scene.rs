@@ -20,7 +20,7 @@
 //! tip. A leaf lying across a segment does not split it. Leaves never hide more than
 //! [`MAX_HIDDEN_FRACTION`] of any segment's axis; side branches never touch each other; nearly
 //! parallel side branches are at least 5% of `H` apart. Coordinates follow
-//! [`definitions`](crate::pipeline::definitions).
+//! [`definitions`](plantbranch::pipeline::definitions).
 
 use std::io::Cursor;
 
@@ -29,8 +29,8 @@ use image::{ImageFormat, RgbImage};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::rng::SplitMix64;
-use crate::pipeline::definitions::{Point, direction_deg};
+use crate::rng::SplitMix64;
+use plantbranch::pipeline::definitions::{Point, direction_deg};
 
 /// Image sizes (width × height, portrait) of `--sizes small`.
 pub const SMALL_SIZES: [(u32, u32); 2] = [(384, 512), (768, 1024)];
@@ -75,7 +75,7 @@ const STREAM_NOISE: u64 = 2;
 pub fn scene_specs(count: usize, seed: u64, sizes: SizeSet) -> Vec<SceneSpec> {
     (0..count)
         .map(|index| {
-            let scene_seed = super::rng::derive_seed(seed, index as u64);
+            let scene_seed = crate::rng::derive_seed(seed, index as u64);
             let (width, height) = if sizes == SizeSet::All && index % LARGE_EVERY == LARGE_EVERY - 1 {
                 LARGE_SIZES[(index / LARGE_EVERY) % LARGE_SIZES.len()]
             } else {
@@ -122,6 +122,28 @@ impl TrueBranch {
     /// Direction, 0° right, 90° up, in `[0, 180)`.
     pub fn angle_deg(&self) -> f64 {
         direction_deg(self.start, self.end)
+    }
+
+    /// The centreline from base to tip (DESIGN.md §4a): a straight segment is `[start, end]`.
+    pub fn polyline(&self) -> Vec<Point> {
+        vec![self.start, self.end]
+    }
+
+    /// Branching order: 0 for the stem, 1 for a side branch (it grows from the stem).
+    pub fn order(&self) -> u32 {
+        match self.kind {
+            BranchKind::Stem => 0,
+            BranchKind::Side => 1,
+        }
+    }
+
+    /// Index in [`GroundTruth::branches`] of the branch it grows from: the stem (index 0) for a side
+    /// branch, none for the stem.
+    pub fn parent(&self) -> Option<usize> {
+        match self.kind {
+            BranchKind::Stem => None,
+            BranchKind::Side => Some(0),
+        }
     }
 }
 
@@ -580,7 +602,7 @@ impl Layout {
         let (w, h) = (self.width, self.height);
         let lut = srgb_lut();
         let sigma = self.noise_sigma as f32;
-        let noise_seed = super::rng::derive_seed(scene_seed, STREAM_NOISE ^ (light.to_bits() << 2));
+        let noise_seed = crate::rng::derive_seed(scene_seed, STREAM_NOISE ^ (light.to_bits() << 2));
         let (columns, rows) = self.light.separable(w, h);
         let light = light as f32;
         let mut out = vec![0u8; w * h * 3];
@@ -929,7 +951,7 @@ fn limit_hidden(truth: &[TrueBranch], leaves: &mut Vec<Leaf>) {
 mod xy {
     use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
-    use crate::pipeline::definitions::Point;
+    use plantbranch::pipeline::definitions::Point;
 
     pub fn serialize<S: Serializer>(p: &Point, s: S) -> Result<S::Ok, S::Error> {
         [p.x, p.y].serialize(s)

@@ -1,14 +1,14 @@
 //! Scores variants of a preset on the evaluation harness, one table row each: the tool behind the
 //! `default` preset's choices (README, accuracy section).
 //!
-//! `cargo run --release --example tune -- [--scenes 30] [--seed 2013] [--base default|paper] \
+//! `cargo run --release -p plantbranch-eval --bin tune -- [--scenes 30] [--seed 2013] [--base default|paper] \
 //!   "min_coverage=0.6" "min_coverage=0.6;min_plant_colour=0.5" …` — each argument is one variant,
 //! `;`-separated `KEY=VALUE` overrides (keys as in the API); the base preset alone is always row 0.
 
 use clap::Parser;
-use plantbranch::eval::scene::{SizeSet, scene_specs};
-use plantbranch::eval::{LIGHT_LEVELS, evaluate, markdown_table};
 use plantbranch::params::{RawValue, options_from_pairs};
+use plantbranch_eval::scene::{SizeSet, scene_specs};
+use plantbranch_eval::{LIGHT_LEVELS, evaluate, markdown_table};
 
 #[derive(Debug, Parser)]
 struct Args {
