@@ -1,5 +1,19 @@
-//! The evaluation harness: seeded synthetic plant photos with exact ground truth ([`scene`]), a
-//! scorer ([`score`]) and a runner that analyses every photo with each preset.
+//! The evaluation harness of plantbranch: seeded synthetic plant photos with exact ground truth
+//! ([`scene`]), a scorer ([`score`]), the real root photos and their scorer ([`roots`]), and a
+//! runner that analyses every photo with each preset. A crate of its own so that the product holds
+//! no scene generator and its dependency tree does not grow with the evaluation's.
+//!
+//! # Layout
+//! - [`polyline`]: sampling, "within a tolerance", length recall/precision, branch matching.
+//! - [`rng`]: SplitMix64, the seeded generator behind every scene.
+//! - [`scene`]: the synthetic scenes and their ground truth.
+//! - [`score`]: counts and segment matching on the synthetic scenes.
+//! - [`roots`]: real root photos with human tracings (RSML) and the polyline scorer.
+//! - this module: [`evaluate`], the Markdown tables, [`found_polyline`] (the one place that reads a
+//!   found branch's centreline) and [`options_from_overrides`].
+//! - tools (`src/bin/`): `eval` (the synthetic table), `tune` (variants side by side), `diagnose`
+//!   (per-photo failures), `roots` (the real-roots table): `cargo run --release -p plantbranch-eval
+//!   --bin NAME -- --help`.
 //!
 //! A set is `N` scenes × [`LIGHT_LEVELS`] (100%, 60% and 35% of the linear light); each scene
 //! depends only on the set's seed and its index, and the results do not depend on the number of
@@ -21,9 +35,10 @@
 //! - **illumination stability**: share of scenes whose found count at 35% light equals the found
 //!   count at full light.
 //!
-//! Run it with `cargo run --release --example eval -- --help`.
 
+pub mod polyline;
 pub mod rng;
+pub mod roots;
 pub mod scene;
 pub mod score;
 
@@ -31,9 +46,12 @@ use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::time::{Duration, Instant};
 
+use image::RgbImage;
+use plantbranch::params::{RawValue, options_from_pairs};
+use plantbranch::pipeline::branches::Branch;
+use plantbranch::pipeline::definitions::Point;
+use plantbranch::pipeline::{self, Options, OverlayMode, Preset};
 use rayon::prelude::*;
-
-use crate::pipeline::{self, Options, OverlayMode, Preset};
 use scene::{Photo, Scene, SceneSpec};
 use score::{ImageScore, Segment, Summary, summarize};
 
@@ -45,6 +63,8 @@ pub const LIGHT_LEVELS: [f64; 3] = [1.0, 0.6, 0.35];
 pub struct PresetReport {
     /// Which preset.
     pub preset: Preset,
+    /// The row's name in the tables: the preset's, unless the caller renames it.
+    pub label: String,
     /// Per image, in scene order then light order.
     pub scores: Vec<ImageScore>,
     /// Over all images.
@@ -110,11 +130,12 @@ pub fn evaluate_with(
                             let t = Instant::now();
                             let result = pipeline::analyze(&photo.image, options);
                             let time = t.elapsed();
-                            let found: Vec<Segment> = result
-                                .as_ref()
-                                .map(|a| a.branches.iter().map(Segment::from).collect())
-                                .unwrap_or_default();
-                            let score = ImageScore::new(spec.index, photo.light, &found, &scene.truth.branches);
+                            let branches = result.as_ref().map(|a| a.branches.as_slice()).unwrap_or_default();
+                            let found: Vec<Segment> = branches.iter().map(Segment::from).collect();
+                            let polylines: Vec<Vec<Point>> = branches.iter().map(found_polyline).collect();
+                            let tolerance = polyline::tolerance_px(spec.width, spec.height);
+                            let score = ImageScore::new(spec.index, photo.light, &found, &scene.truth.branches)
+                                .with_polylines(&polylines, &scene.truth.branches, tolerance);
                             Outcome { score, time, failed: result.is_err() }
                         })
                         .collect()
@@ -150,6 +171,7 @@ pub fn evaluate_with(
                 .collect();
             PresetReport {
                 preset: options.preset,
+                label: options.preset.as_str().to_string(),
                 by_size,
                 summary: summarize(&scores),
                 scores,
@@ -165,9 +187,10 @@ pub fn evaluate_with(
 /// The summary table, one Markdown row per preset.
 pub fn markdown_table(reports: &[PresetReport]) -> String {
     let mut out = String::from(
-        "| preset | images | exact-count rate | mean % detection | mean abs count error | segment precision \
-         | segment recall | illumination stability | analysis s | ms/image |\n\
-         |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+        "| options | images | exact-count rate | mean % detection | mean abs count error | segment precision \
+         | segment recall | length recall | length precision | branch recall | branch precision \
+         | illumination stability | analysis s | ms/image |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
     );
     for r in reports {
         let s = &r.summary;
@@ -175,14 +198,18 @@ pub fn markdown_table(reports: &[PresetReport]) -> String {
         let stability = s.illumination_stability.map_or_else(|| "n/a".to_string(), |v| format!("{v:.3}"));
         writeln!(
             out,
-            "| {} | {} | {:.3} | {:.1} | {:.2} | {:.3} | {:.3} | {} | {:.1} | {:.1} |",
-            r.preset.as_str(),
+            "| {} | {} | {:.3} | {:.1} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {:.1} | {:.1} |",
+            r.label,
             s.images,
             s.exact_count_rate,
             s.mean_detection_pct,
             s.mean_abs_count_error,
             s.precision,
             s.recall,
+            s.length_recall,
+            s.length_precision,
+            s.branch_recall,
+            s.branch_precision,
             stability,
             r.analysis.as_secs_f64(),
             per_image_ms,
@@ -196,36 +223,68 @@ pub fn markdown_table(reports: &[PresetReport]) -> String {
 pub fn markdown_table_by_light(reports: &[PresetReport]) -> String {
     let rows = reports
         .iter()
-        .flat_map(|r| r.by_light.iter().map(move |(light, s)| (r.preset, format!("{:.0}%", light * 100.0), s)));
+        .flat_map(|r| r.by_light.iter().map(move |(light, s)| (r.label.as_str(), format!("{:.0}%", light * 100.0), s)));
     breakdown_table("light", rows)
 }
 
 /// Per image size: the counts and segment scores of each size's images.
 pub fn markdown_table_by_size(reports: &[PresetReport]) -> String {
-    let rows = reports.iter().flat_map(|r| r.by_size.iter().map(move |((w, h), s)| (r.preset, format!("{w}×{h}"), s)));
+    let rows =
+        reports.iter().flat_map(|r| r.by_size.iter().map(move |((w, h), s)| (r.label.as_str(), format!("{w}×{h}"), s)));
     breakdown_table("size", rows)
 }
 
-fn breakdown_table<'a>(what: &str, rows: impl Iterator<Item = (Preset, String, &'a Summary)>) -> String {
+fn breakdown_table<'a>(what: &str, rows: impl Iterator<Item = (&'a str, String, &'a Summary)>) -> String {
     let mut out = format!(
-        "| preset | {what} | images | exact-count rate | mean % detection | mean abs count error | precision | recall \
-         | found / true |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|\n"
+        "| options | {what} | images | exact-count rate | mean % detection | mean abs count error | precision | recall \
+         | length recall | length precision | branch recall | branch precision | found / true |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n"
     );
-    for (preset, key, s) in rows {
+    for (label, key, s) in rows {
         writeln!(
             out,
-            "| {} | {key} | {} | {:.3} | {:.1} | {:.2} | {:.3} | {:.3} | {} / {} |",
-            preset.as_str(),
+            "| {label} | {key} | {} | {:.3} | {:.1} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} / {} |",
             s.images,
             s.exact_count_rate,
             s.mean_detection_pct,
             s.mean_abs_count_error,
             s.precision,
             s.recall,
+            s.length_recall,
+            s.length_precision,
+            s.branch_recall,
+            s.branch_precision,
             s.found_total,
             s.true_total,
         )
         .expect("writing to a String cannot fail");
     }
     out
+}
+
+/// A found branch's centreline from base to tip, in the photo's pixels.
+pub fn found_polyline(b: &Branch) -> Vec<Point> {
+    vec![b.start, b.end]
+}
+
+/// The found branches' centrelines of one analysis of `photo` (none when it fails), and the time
+/// the analysis took. The overlay is switched off.
+pub fn found_polylines(photo: &RgbImage, options: &Options) -> (Result<Vec<Vec<Point>>, String>, Duration) {
+    let options = Options { overlay_mode: OverlayMode::None, ..options.clone() };
+    let t = Instant::now();
+    let result = pipeline::analyze(photo, &options);
+    let time = t.elapsed();
+    (result.map(|a| a.branches.iter().map(found_polyline).collect()).map_err(|e| e.to_string()), time)
+}
+
+/// Options from `base` then `KEY=VALUE` overrides (`;`-separated in each item); a later value of a
+/// key replaces an earlier one. `preset` may be among them.
+pub fn options_from_overrides<'a>(items: impl IntoIterator<Item = &'a str>) -> Result<Options, String> {
+    let mut pairs: Vec<(&str, RawValue)> = Vec::new();
+    for item in items.into_iter().flat_map(|i| i.split(';')).filter(|s| !s.trim().is_empty()) {
+        let (k, v) = item.split_once('=').ok_or_else(|| format!("`{item}` is not KEY=VALUE"))?;
+        pairs.retain(|(key, _)| *key != k.trim());
+        pairs.push((k.trim(), RawValue::Text(v.trim())));
+    }
+    options_from_pairs(pairs).map_err(|e| e.to_string())
 }
