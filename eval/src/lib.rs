@@ -264,7 +264,7 @@ fn breakdown_table<'a>(what: &str, rows: impl Iterator<Item = (&'a str, String, 
 
 /// A found branch's centreline from base to tip, in the photo's pixels.
 pub fn found_polyline(b: &Branch) -> Vec<Point> {
-    vec![b.start, b.end]
+    b.polyline.clone()
 }
 
 /// The found branches' centrelines of one analysis of `photo` (none when it fails), and the time
