@@ -79,3 +79,32 @@ fn the_default_preset_stays_above_its_floors_on_the_fixture_roots() {
     assert!(s.length_precision >= MIN_LENGTH_PRECISION, "length precision {}", s.length_precision);
     assert!(s.mean_abs_count_error <= MAX_MEAN_ABS_COUNT_ERROR, "count error {}", s.mean_abs_count_error);
 }
+
+/// Floors for `model=skeleton;ridges=bright` on the three photos: means over them, a little under
+/// what was measured when they were set (recall 0.947, precision 0.768, |count error| 1.33 with
+/// the CLI and the same scorer's definitions).
+const SKELETON_MIN_LENGTH_RECALL: f64 = 0.88;
+const SKELETON_MIN_LENGTH_PRECISION: f64 = 0.70;
+const SKELETON_MAX_MEAN_ABS_COUNT_ERROR: f64 = 3.0;
+
+#[test]
+fn the_skeleton_model_traces_the_fixture_roots() {
+    let options = options_from_overrides(["model=skeleton;ridges=bright"]).unwrap();
+    let mut scores = Vec::new();
+    for pair in list_pairs(&fixtures()).unwrap() {
+        let photo = image::open(&pair.image).unwrap().into_rgb8();
+        let traced = read_tracing(&pair).unwrap();
+        let (found, _) = found_polylines(&photo, &options);
+        let found = found.unwrap_or_else(|e| panic!("{}: {e}", pair.name));
+        scores.push(score_photo(&pair.name, &found, &traced, tolerance_px(photo.width(), photo.height())));
+    }
+    print!("{}", roots::markdown_photo_rows("model=skeleton;ridges=bright", &scores));
+    let s = summarize(&scores);
+    println!(
+        "mean length recall {:.3}, precision {:.3}, |count error| {:.2}",
+        s.length_recall, s.length_precision, s.mean_abs_count_error
+    );
+    assert!(s.length_recall >= SKELETON_MIN_LENGTH_RECALL, "length recall {}", s.length_recall);
+    assert!(s.length_precision >= SKELETON_MIN_LENGTH_PRECISION, "length precision {}", s.length_precision);
+    assert!(s.mean_abs_count_error <= SKELETON_MAX_MEAN_ABS_COUNT_ERROR, "count error {}", s.mean_abs_count_error);
+}

@@ -5,7 +5,8 @@
 //! `straight_share` of its length (and at least 1.5 px) of its chord. A path that runs along the
 //! photo's border for most of its length is dropped (a frame, a case's edge); a straight path is
 //! dropped when it runs from one border of the photo to another (a wire, a frame edge), or when it
-//! is long and not plant-coloured (a grey pole, a white frame; bark and stems are
+//! is long and not plant-coloured, and so is a path with one long straight stretch that is not (a
+//! rail bending into the floor) (a grey pole, a white frame; bark and stems are
 //! green to brown, [`crate::pipeline::colour`]). Pieces with little centreline in all are clutter.
 
 use image::RgbImage;
@@ -53,6 +54,13 @@ pub fn is_man_made(points: &[Point], photo: &RgbImage, options: &EvidenceOptions
         // Along the photo's (or a case's) edge for most of its length: a frame, straight or not.
         return true;
     }
+    // A long straight stretch (one segment of the simplified polyline) that is not plant-coloured:
+    // a rail or a frame that bends into the floor or a wall at its end.
+    if points.windows(2).any(|w| {
+        w[0].distance(w[1]) >= options.man_made_px && plant_share(&sample(w, 1.0), photo) < options.min_plant_share
+    }) {
+        return true;
+    }
     let length: f64 = points.windows(2).map(|w| w[0].distance(w[1])).sum();
     // The last pixels before a junction bend into it whatever meets there: judged without them.
     let trim = (samples.len() / 10).min(8);
@@ -68,6 +76,12 @@ pub fn is_man_made(points: &[Point], photo: &RgbImage, options: &EvidenceOptions
     if length < options.man_made_px {
         return false;
     }
+    plant_share(&samples, photo) < options.min_plant_share
+}
+
+/// The share of `samples` whose pixel in `photo` is plant-coloured.
+fn plant_share(samples: &[Point], photo: &RgbImage) -> f64 {
+    let (w, h) = (f64::from(photo.width()) - 1.0, f64::from(photo.height()) - 1.0);
     let plant = samples
         .iter()
         .filter(|p| {
@@ -75,7 +89,7 @@ pub fn is_man_made(points: &[Point], photo: &RgbImage, options: &EvidenceOptions
             is_plant_coloured(photo.get_pixel(x, y).0)
         })
         .count();
-    (plant as f64) < options.min_plant_share * samples.len() as f64
+    plant as f64 / samples.len().max(1) as f64
 }
 
 /// Points every `step_px` along the polyline.
@@ -114,6 +128,8 @@ mod tests {
         assert!(is_man_made(&pole, &grey, &OPTIONS));
         let bent = [Point::new(100.0, 20.0), Point::new(120.0, 80.0), Point::new(101.0, 150.0)];
         assert!(!is_man_made(&bent, &grey, &OPTIONS));
+        let rail = [Point::new(60.0, 10.0), Point::new(60.0, 130.0), Point::new(90.0, 140.0)];
+        assert!(is_man_made(&rail, &grey, &OPTIONS), "a rail bending into the floor");
         let short = [Point::new(100.0, 20.0), Point::new(100.0, 80.0)];
         assert!(!is_man_made(&short, &grey, &OPTIONS));
         let frame =
