@@ -57,9 +57,9 @@ fn the_fixture_tracings_read_as_documented() {
     }
 }
 
-#[test]
-fn the_default_preset_stays_above_its_floors_on_the_fixture_roots() {
-    let options = options_from_overrides([]).unwrap();
+/// Scores the analysis with `overrides` (`KEY=VALUE;…`) of every fixture photo and prints the rows.
+fn score_fixtures(overrides: &str) -> roots::Summary {
+    let options = options_from_overrides([overrides]).unwrap();
     let mut scores = Vec::new();
     for pair in list_pairs(&fixtures()).unwrap() {
         let photo = image::open(&pair.image).unwrap().into_rgb8();
@@ -68,12 +68,18 @@ fn the_default_preset_stays_above_its_floors_on_the_fixture_roots() {
         let found = found.unwrap_or_else(|e| panic!("{}: {e}", pair.name));
         scores.push(score_photo(&pair.name, &found, &traced, tolerance_px(photo.width(), photo.height())));
     }
-    print!("{}", roots::markdown_photo_rows("default", &scores));
+    print!("{}", roots::markdown_photo_rows(if overrides.is_empty() { "default" } else { overrides }, &scores));
     let s = summarize(&scores);
     println!(
         "mean length recall {:.3}, precision {:.3}, |count error| {:.2}",
         s.length_recall, s.length_precision, s.mean_abs_count_error
     );
+    s
+}
+
+#[test]
+fn the_default_preset_stays_above_its_floors_on_the_fixture_roots() {
+    let s = score_fixtures("");
     assert_eq!(s.photos, 3);
     assert!(s.length_recall >= MIN_LENGTH_RECALL, "length recall {}", s.length_recall);
     assert!(s.length_precision >= MIN_LENGTH_PRECISION, "length precision {}", s.length_precision);
@@ -89,21 +95,7 @@ const SKELETON_MAX_MEAN_ABS_COUNT_ERROR: f64 = 3.0;
 
 #[test]
 fn the_skeleton_model_traces_the_fixture_roots() {
-    let options = options_from_overrides(["model=skeleton;ridges=bright"]).unwrap();
-    let mut scores = Vec::new();
-    for pair in list_pairs(&fixtures()).unwrap() {
-        let photo = image::open(&pair.image).unwrap().into_rgb8();
-        let traced = read_tracing(&pair).unwrap();
-        let (found, _) = found_polylines(&photo, &options);
-        let found = found.unwrap_or_else(|e| panic!("{}: {e}", pair.name));
-        scores.push(score_photo(&pair.name, &found, &traced, tolerance_px(photo.width(), photo.height())));
-    }
-    print!("{}", roots::markdown_photo_rows("model=skeleton;ridges=bright", &scores));
-    let s = summarize(&scores);
-    println!(
-        "mean length recall {:.3}, precision {:.3}, |count error| {:.2}",
-        s.length_recall, s.length_precision, s.mean_abs_count_error
-    );
+    let s = score_fixtures("model=skeleton;ridges=bright");
     assert!(s.length_recall >= SKELETON_MIN_LENGTH_RECALL, "length recall {}", s.length_recall);
     assert!(s.length_precision >= SKELETON_MIN_LENGTH_PRECISION, "length precision {}", s.length_precision);
     assert!(s.mean_abs_count_error <= SKELETON_MAX_MEAN_ABS_COUNT_ERROR, "count error {}", s.mean_abs_count_error);
