@@ -1,5 +1,6 @@
 //! Criterion benchmarks: each stage and the whole request path (decode → analysis → JSON and
-//! overlay PNG) for both presets at 384×512, 1024×768 and 4000×3000, as pixels per second.
+//! overlay PNG) for both presets, and `default` with `model=skeleton`, at 384×512, 1024×768 and
+//! 4000×3000, as pixels per second.
 //!
 //! Run: `cargo bench --bench pipeline` (HTML reports in target/criterion/). The photo is the
 //! `original_image.jpg` fixture resized to each size, so the content stays a real plant.
@@ -122,6 +123,20 @@ fn whole_request(c: &mut Criterion) {
                     analyze_to_json(&decoded, &options, started)
                 })
             });
+            if name == "default" {
+                // The skeleton model in the same request (DESIGN.md §5.4 budget: within 2× of the
+                // line model's `decode_analyze_json_png/default`).
+                let pairs = [("preset", params::RawValue::Text(name)), ("model", params::RawValue::Text("skeleton"))];
+                let skeleton = params::options_from_pairs(pairs).unwrap();
+                group.bench_function(BenchmarkId::new("decode_analyze_json_png", "default_skeleton"), |b| {
+                    b.iter(|| {
+                        let started = std::time::Instant::now();
+                        let decoded =
+                            decode_image(black_box(&bytes), &DecodeLimits { max_pixels: 40_000_000 }).unwrap();
+                        analyze_to_json(&decoded, &skeleton, started)
+                    })
+                });
+            }
             // JSON without the overlay, the JPEG decoded at the smallest DCT scale that
             // covers the analysis size (what the service does once `analyze` takes the frame).
             let pairs = [("preset", params::RawValue::Text(name)), ("overlay", params::RawValue::Text("none"))];
