@@ -63,6 +63,13 @@ impl Walker<'_> {
         if from_side { p.clone() } else { p.iter().rev().copied().collect() }
     }
 
+    /// The first `k + 1` pixels of edge `e` from the end where `from_side` says.
+    fn head(&self, e: usize, from_side: bool, k: usize) -> Vec<[u32; 2]> {
+        let p = &self.graph.edges[e].pixels;
+        let n = p.len().min(k + 1);
+        if from_side { p[..n].to_vec() } else { p.iter().rev().take(n).copied().collect() }
+    }
+
     fn far_node(&self, e: usize, from_side: bool) -> usize {
         let edge = &self.graph.edges[e];
         if from_side { edge.to } else { edge.from }
@@ -86,10 +93,10 @@ impl Walker<'_> {
                 if used[c] {
                     continue;
                 }
-                let p = self.oriented(c, c_side);
+                let p = self.head(c, c_side, self.options.tangent_px);
                 let t = tangent(&p, self.options.tangent_px);
                 let turn = (heading.0 * t.0 + heading.1 * t.1).clamp(-1.0, 1.0).acos().to_degrees();
-                let w = mean_width(&p[..p.len().min(self.options.tangent_px + 1)], self.width, self.stride);
+                let w = mean_width(&p, self.width, self.stride);
                 let score = turn + self.options.width_weight_deg * (w.max(0.5) / here.max(0.5)).ln().abs();
                 if turn <= self.options.max_turn_deg && best.is_none_or(|(s, _, _)| score < s) {
                     best = Some((score, c, c_side));
