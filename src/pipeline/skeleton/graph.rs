@@ -126,7 +126,8 @@ pub fn build_graph(centreline: &Mask) -> SkeletonGraph {
             }
         }
     }
-    const NONE: usize = usize::MAX;
+    // u32, not usize: at 40 MP this map is the graph's largest allocation.
+    const NONE: u32 = u32::MAX;
     let mut node_of = vec![NONE; n];
     let mut nodes: Vec<Node> = Vec::new();
     let new_node = |nodes: &mut Vec<Node>, pixels: Vec<[u32; 2]>, kind: NodeKind| {
@@ -143,11 +144,11 @@ pub fn build_graph(centreline: &Mask) -> SkeletonGraph {
             }
             if degree[i] <= 1 {
                 let id = new_node(&mut nodes, vec![[x as u32, y as u32]], NodeKind::Tip);
-                node_of[i] = id;
+                node_of[i] = id as u32;
                 continue;
             }
             // A cluster of junction pixels.
-            let id = nodes.len();
+            let id = nodes.len() as u32;
             let mut pixels = Vec::new();
             let mut stack = vec![(x, y)];
             node_of[i] = id;
@@ -168,7 +169,7 @@ pub fn build_graph(centreline: &Mask) -> SkeletonGraph {
     let mut visited = vec![false; n];
     let mut edges = Vec::new();
     let mut direct = std::collections::HashSet::new();
-    let trace = |from: usize, start: (i64, i64), first: (i64, i64), visited: &mut Vec<bool>, node_of: &Vec<usize>| {
+    let trace = |from: usize, start: (i64, i64), first: (i64, i64), visited: &mut Vec<bool>, node_of: &Vec<u32>| {
         let mut pixels = vec![[start.0 as u32, start.1 as u32], [first.0 as u32, first.1 as u32]];
         let (mut prev, mut cur) = (start, first);
         visited[idx(cur.0, cur.1)] = true;
@@ -177,7 +178,7 @@ pub fn build_graph(centreline: &Mask) -> SkeletonGraph {
             pixels.push([next.0 as u32, next.1 as u32]);
             let j = idx(next.0, next.1);
             if node_of[j] != NONE {
-                return Some(Edge { from, to: node_of[j], pixels });
+                return Some(Edge { from, to: node_of[j] as usize, pixels });
             }
             if visited[j] {
                 return None;
@@ -193,13 +194,13 @@ pub fn build_graph(centreline: &Mask) -> SkeletonGraph {
         let around: Vec<(i64, i64)> = r.neighbours(start.0, start.1).collect();
         for q in around {
             let j = idx(q.0, q.1);
-            if node_of[j] == id {
+            if node_of[j] == id as u32 {
                 continue;
             }
             if node_of[j] != NONE {
-                let pair = (id.min(node_of[j]), id.max(node_of[j]));
-                if direct.insert(pair) {
-                    edges.push(Edge { from: id, to: node_of[j], pixels: vec![[px, py], [q.0 as u32, q.1 as u32]] });
+                let other = node_of[j] as usize;
+                if direct.insert((id.min(other), id.max(other))) {
+                    edges.push(Edge { from: id, to: other, pixels: vec![[px, py], [q.0 as u32, q.1 as u32]] });
                 }
             } else if !visited[j]
                 && let Some(edge) = trace(id, start, q, &mut visited, &node_of)
@@ -216,7 +217,7 @@ pub fn build_graph(centreline: &Mask) -> SkeletonGraph {
                 continue;
             }
             let id = new_node(&mut nodes, vec![[x as u32, y as u32]], NodeKind::Loop);
-            node_of[i] = id;
+            node_of[i] = id as u32;
             visited[i] = true;
             if let Some(first) = r.neighbours(x, y).next()
                 && let Some(edge) = trace(id, (x, y), first, &mut visited, &node_of)

@@ -72,7 +72,10 @@ pub fn trace_branches(
     let stride = vesselness.width() as usize;
     let mask =
         remove_small_components(&centreline::hysteresis_mask(vesselness, level, &options.centreline), size_filter);
-    let width: Vec<f32> = centreline::distance_to_background(&mask).iter().map(|&d| (2.0 * d - 1.0).max(1.0)).collect();
+    let mut width = centreline::distance_to_background(&mask);
+    for w in &mut width {
+        *w = (2.0 * *w - 1.0).max(1.0);
+    }
     let thin = centreline::thin(&mask);
     let pruned = graph::prune_spurs(&thin, &width, &options.graph);
     let bridged = graph::bridge_gaps(&pruned, &options.graph);
