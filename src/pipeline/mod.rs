@@ -167,7 +167,7 @@ pub const SKELETON_OPTIONS: SkeletonOptions = SkeletonOptions {
         min_plant_share: 0.5,
         border_px: 8.0,
         min_branch_px: 10.0,
-        min_piece_px: 30.0,
+        min_tree_px: 30.0,
     },
 };
 

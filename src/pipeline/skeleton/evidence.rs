@@ -29,7 +29,7 @@ pub struct EvidenceOptions {
     pub min_branch_px: f64,
     /// A tree of kept branches (an order-0 branch and all that grows from it) whose lengths add up
     /// to less than this is dropped (clutter).
-    pub min_piece_px: f64,
+    pub min_tree_px: f64,
 }
 
 /// Largest distance of `points` from the chord `points[0]`–last, pixels.
@@ -116,7 +116,7 @@ mod tests {
         min_plant_share: 0.5,
         border_px: 3.0,
         min_branch_px: 8.0,
-        min_piece_px: 20.0,
+        min_tree_px: 20.0,
     };
 
     #[test]

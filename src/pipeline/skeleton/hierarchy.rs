@@ -28,9 +28,6 @@ pub struct TracedBranch {
     pub order: u32,
     /// Index (in the returned list) of the branch it grows from.
     pub parent: Option<usize>,
-    /// Which connected piece of the centreline it belongs to (0-based, in the order pieces were
-    /// found).
-    pub piece: usize,
 }
 
 /// Direction from `pixels[0]` over `k` pixels, unit vector (zero for a single pixel).
@@ -159,7 +156,7 @@ pub fn assemble_branches(
 
     let mut used = vec![false; graph.edges.len()];
     let mut out: Vec<TracedBranch> = Vec::new();
-    for (piece, members) in pieces.iter().enumerate() {
+    for members in &pieces {
         let tips: Vec<usize> = members
             .iter()
             .copied()
@@ -200,7 +197,7 @@ pub fn assemble_branches(
             }
             let (pixels, others) = walker.walk(edge, &mut used);
             let index = out.len();
-            out.push(TracedBranch { pixels, order, parent, piece });
+            out.push(TracedBranch { pixels, order, parent });
             queue.extend(others.into_iter().map(|o| (o, order + 1, Some(index))));
         }
     }

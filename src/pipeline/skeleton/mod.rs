@@ -117,7 +117,7 @@ pub fn trace_branches(
         *tree_length.entry(root[k]).or_default() += length(k);
     }
     for k in 0..traced.len() {
-        keep[k] = keep[k] && tree_length[&root[k]] >= ev.min_piece_px;
+        keep[k] = keep[k] && tree_length[&root[k]] >= ev.min_tree_px;
     }
     let mut kept: Vec<usize> = (0..traced.len()).filter(|&k| keep[k]).collect();
     kept.sort_by(|&a, &b| order[a].cmp(&order[b]).then(length(b).total_cmp(&length(a))).then(a.cmp(&b)));
