@@ -41,6 +41,7 @@ pub mod rng;
 pub mod roots;
 pub mod scene;
 pub mod score;
+pub mod tunables;
 
 use std::collections::HashMap;
 use std::fmt::Write as _;

@@ -87,11 +87,11 @@ fn the_default_preset_stays_above_its_floors_on_the_fixture_roots() {
 }
 
 /// Floors for `model=skeleton;ridges=bright` on the three photos: means over them, a little under
-/// what was measured when they were set (recall 0.947, precision 0.768, |count error| 1.33 with
-/// the CLI and the same scorer's definitions).
+/// what was measured when they were last set (recall 0.948, precision 0.794, |count error| 1.00,
+/// with crossing roots paired and the clutter bounds of 2026-12-17; before: 0.947, 0.768, 1.33).
 const SKELETON_MIN_LENGTH_RECALL: f64 = 0.88;
-const SKELETON_MIN_LENGTH_PRECISION: f64 = 0.70;
-const SKELETON_MAX_MEAN_ABS_COUNT_ERROR: f64 = 3.0;
+const SKELETON_MIN_LENGTH_PRECISION: f64 = 0.74;
+const SKELETON_MAX_MEAN_ABS_COUNT_ERROR: f64 = 2.5;
 
 #[test]
 fn the_skeleton_model_traces_the_fixture_roots() {

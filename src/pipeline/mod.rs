@@ -160,14 +160,20 @@ pub struct Options {
 pub const SKELETON_OPTIONS: SkeletonOptions = SkeletonOptions {
     centreline: CentrelineOptions { low_ratio: 0.5 },
     graph: GraphOptions { spur_widths: 3.0, spur_min_px: 6.0, bridge_px: 12.0, bridge_angle_deg: 35.0 },
-    hierarchy: HierarchyOptions { max_turn_deg: 60.0, width_weight_deg: 30.0, tangent_px: 6 },
+    hierarchy: HierarchyOptions {
+        max_turn_deg: 60.0,
+        width_weight_deg: 30.0,
+        tangent_px: 6,
+        crossing_widths: 4.0,
+        crossing_turn_deg: 35.0,
+    },
     evidence: EvidenceOptions {
         straight_share: 0.02,
         man_made_px: 100.0,
         min_plant_share: 0.5,
         border_px: 8.0,
-        min_branch_px: 10.0,
-        min_tree_px: 30.0,
+        min_branch_px: 15.0,
+        min_tree_px: 60.0,
     },
 };
 

@@ -6,7 +6,8 @@
 //!
 //! `--set` applies to every row; each positional argument is one more row of overrides on top of
 //! it (without any, one row of `--set` alone). Tune on `train` only; `test` and `test2` are for
-//! reporting. Definitions: the `plantbranch_eval::roots` module docs.
+//! reporting. Keys `skeleton.GROUP.FIELD` set the skeleton model's internal tunables
+//! (`plantbranch_eval::tunables`). Definitions: the `plantbranch_eval::roots` module docs.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -14,6 +15,7 @@ use std::time::Duration;
 
 use clap::Parser;
 use plantbranch_eval::roots::{self, PhotoScore, Split, markdown_photo_rows, summarize};
+use plantbranch_eval::tunables;
 use plantbranch_eval::{found_polylines, options_from_overrides};
 use rayon::prelude::*;
 
@@ -70,8 +72,16 @@ fn run() -> Result<(), String> {
         .collect();
     let options = variants
         .iter()
-        .map(|v| options_from_overrides(args.set.iter().map(String::as_str).chain([v.as_str()])))
-        .collect::<Result<Vec<_>, _>>()?;
+        .map(|v| {
+            let items: Vec<&str> = args.set.iter().map(String::as_str).chain([v.as_str()]).collect();
+            let (api, tuned) = tunables::split(&items);
+            let mut o = options_from_overrides([api.as_str()])?;
+            for (key, value) in &tuned {
+                tunables::apply(&mut o, key, value)?;
+            }
+            Ok(o)
+        })
+        .collect::<Result<Vec<_>, String>>()?;
 
     let mut jobs = Vec::new();
     for &split in &args.split {
