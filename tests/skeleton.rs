@@ -69,11 +69,16 @@ fn a_rendered_arc_is_one_branch_along_it() {
 /// A stem thick at its base (the bottom), forking at (192, 250) into a continuation that keeps its
 /// direction and a side branch.
 fn y_scene(scale: f64) -> RgbImage {
+    y_scene_of_widths(scale, [9.0, 6.0, 5.0])
+}
+
+/// The Y with its stem and two arms `widths` px wide (at scale 1).
+fn y_scene_of_widths(scale: f64, widths: [f64; 3]) -> RgbImage {
     let s = |p: (f64, f64)| (p.0 * scale, p.1 * scale);
     let mut photo = RgbImage::from_pixel((384.0 * scale) as u32, (512.0 * scale) as u32, SKY);
-    paint(&mut photo, &[s((192.0, 490.0)), s((192.0, 250.0))], 9.0 * scale, BARK);
-    paint(&mut photo, &[s((192.0, 250.0)), s((205.0, 140.0)), s((230.0, 40.0))], 6.0 * scale, BARK);
-    paint(&mut photo, &[s((192.0, 250.0)), s((140.0, 180.0)), s((80.0, 130.0))], 5.0 * scale, BARK);
+    paint(&mut photo, &[s((192.0, 490.0)), s((192.0, 250.0))], widths[0] * scale, BARK);
+    paint(&mut photo, &[s((192.0, 250.0)), s((205.0, 140.0)), s((230.0, 40.0))], widths[1] * scale, BARK);
+    paint(&mut photo, &[s((192.0, 250.0)), s((140.0, 180.0)), s((80.0, 130.0))], widths[2] * scale, BARK);
     photo
 }
 
@@ -125,9 +130,11 @@ fn the_same_tree_at_12_mp_and_at_384x512_gives_the_same_branches() {
 
 #[test]
 fn every_branch_of_every_model_carries_the_structure_fields() {
-    let photo = y_scene(1.0);
     for model in ["lines", "skeleton"] {
         for preset in ["paper", "default"] {
+            // `paper`'s σ = 0.55 sees a 5–9 px branch as its two edges, which the skeleton model
+            // drops as edges, not ridges: the paper's own thin branches for it.
+            let photo = if preset == "paper" { y_scene_of_widths(1.0, [2.0, 2.0, 2.0]) } else { y_scene(1.0) };
             let options =
                 options_from_pairs([("preset", RawValue::Text(preset)), ("model", RawValue::Text(model))]).unwrap();
             let analysis = analyze(&photo, &options).unwrap();

@@ -6,7 +6,7 @@
 use plantbranch::pipeline::Options;
 
 /// Every tunable's name, for error messages.
-pub const NAMES: [&str; 16] = [
+pub const NAMES: [&str; 17] = [
     "skeleton.centreline.low_ratio",
     "skeleton.graph.spur_widths",
     "skeleton.graph.spur_min_px",
@@ -23,6 +23,7 @@ pub const NAMES: [&str; 16] = [
     "skeleton.evidence.border_px",
     "skeleton.evidence.min_branch_px",
     "skeleton.evidence.min_tree_px",
+    "skeleton.evidence.max_edge_share",
 ];
 
 /// Splits `items` (`KEY=VALUE`, `;`-separated) into the API overrides, returned as one string, and
@@ -63,6 +64,7 @@ pub fn apply(options: &mut Options, key: &str, value: &str) -> Result<(), String
         "skeleton.evidence.border_px" => s.evidence.border_px = f()?,
         "skeleton.evidence.min_branch_px" => s.evidence.min_branch_px = f()?,
         "skeleton.evidence.min_tree_px" => s.evidence.min_tree_px = f()?,
+        "skeleton.evidence.max_edge_share" => s.evidence.max_edge_share = f()?,
         _ => return Err(format!("`{key}` is not a tunable; these are: {}", NAMES.join(", "))),
     }
     Ok(())

@@ -156,7 +156,8 @@ pub struct Options {
 }
 
 /// The skeleton model's values, in pixels of a copy whose longest side is [`ANALYSIS_SIDE_PX`]
-/// (README, accuracy section: chosen on the real roots' `train/` split and the fixtures).
+/// (README, accuracy section: chosen on the real roots' `train/` split and the fixtures); an
+/// analysed copy of another size gets them in proportion ([`SkeletonOptions::scaled`]).
 pub const SKELETON_OPTIONS: SkeletonOptions = SkeletonOptions {
     centreline: CentrelineOptions { low_ratio: 0.5 },
     graph: GraphOptions { spur_widths: 3.0, spur_min_px: 6.0, bridge_px: 12.0, bridge_angle_deg: 35.0 },
@@ -174,6 +175,7 @@ pub const SKELETON_OPTIONS: SkeletonOptions = SkeletonOptions {
         border_px: 8.0,
         min_branch_px: 15.0,
         min_tree_px: 60.0,
+        max_edge_share: 0.5,
     },
 };
 
@@ -532,7 +534,11 @@ fn analyze_in_frame(
         Model::Skeleton => {
             let t = Instant::now();
             let v = vesselness.as_ref().or(vesselness_for_skeleton.as_ref()).expect("kept for the skeleton model");
-            let traced = skeleton::trace_branches(analysed, v, level, &options.size_filter, &options.skeleton);
+            // Its lengths are pixels of a copy whose longest side is ANALYSIS_SIDE_PX: a smaller
+            // photo, or a full-resolution analysis, gets them in proportion.
+            let long_side = f64::from(aw.max(ah)) / f64::from(ANALYSIS_SIDE_PX);
+            let skeleton_options = options.skeleton.scaled(long_side);
+            let traced = skeleton::trace_branches(analysed, v, level, &options.size_filter, &skeleton_options);
             timings.branches = t.elapsed();
             Found {
                 branches: traced.branches,

@@ -8,6 +8,12 @@
 //! is long and not plant-coloured, and so is a path with one long straight stretch that is not (a
 //! rail bending into the floor) (a grey pole, a white frame; bark and stems are
 //! green to brown, [`crate::pipeline::colour`]). Pieces with little centreline in all are clutter.
+//!
+//! A branch is a ridge: the same background on both of its sides, itself brighter or darker. A
+//! path traced along a step edge — a rail against a white wall, a door frame, a pot's rim, the
+//! outline of a leaf against the wall, each side of a trunk too wide for the largest scale — has
+//! the centre between its two sides' brightness and the sides unlike each other. A path whose
+//! samples are mostly like that ([`is_edge`]) is dropped.
 
 use image::RgbImage;
 
@@ -30,6 +36,9 @@ pub struct EvidenceOptions {
     /// A tree of kept branches (an order-0 branch and all that grows from it) whose lengths add up
     /// to less than this is dropped (clutter).
     pub min_tree_px: f64,
+    /// A path more than this share of whose samples lie on a step edge rather than a ridge is
+    /// dropped ([`is_edge`]); 1 keeps every path.
+    pub max_edge_share: f64,
 }
 
 /// Largest distance of `points` from the chord `points[0]`–last, pixels.
@@ -79,6 +88,47 @@ pub fn is_man_made(points: &[Point], photo: &RgbImage, options: &EvidenceOptions
     plant_share(&samples, photo) < options.min_plant_share
 }
 
+/// Whether `points` (a branch's centreline in `photo`, `width_px` wide) lies along a step edge
+/// rather than a ridge for more than `max_edge_share` of its samples: at each sample, every 2 px,
+/// the luminance at the centre and `max(width, 2)` px to either side; the sample is edge-like when
+/// the two sides differ more than the centre differs from their mean.
+pub fn is_edge(points: &[Point], photo: &RgbImage, width_px: f64, options: &EvidenceOptions) -> bool {
+    if points.len() < 2 || options.max_edge_share >= 1.0 {
+        return false;
+    }
+    let (w, h) = (f64::from(photo.width()) - 1.0, f64::from(photo.height()) - 1.0);
+    let luma = |x: f64, y: f64| -> f64 {
+        let p = photo.get_pixel(x.round().clamp(0.0, w) as u32, y.round().clamp(0.0, h) as u32).0;
+        0.299 * f64::from(p[0]) + 0.587 * f64::from(p[1]) + 0.114 * f64::from(p[2])
+    };
+    let side = width_px.max(2.0);
+    let (mut edge, mut total) = (0usize, 0usize);
+    for seg in points.windows(2) {
+        let (a, b) = (seg[0], seg[1]);
+        let length = a.distance(b);
+        if length < 1e-9 {
+            continue;
+        }
+        let (nx, ny) = (-(b.y - a.y) / length, (b.x - a.x) / length);
+        let n = (length / 2.0).ceil() as usize;
+        for k in 0..n {
+            let t = (k as f64 + 0.5) / n as f64;
+            let (x, y) = (a.x + (b.x - a.x) * t, a.y + (b.y - a.y) * t);
+            // Both sides: the mean of two samples, at `side` and one pixel further out.
+            let at = |sign: f64| {
+                (luma(x + sign * nx * side, y + sign * ny * side)
+                    + luma(x + sign * nx * (side + 1.0), y + sign * ny * (side + 1.0)))
+                    / 2.0
+            };
+            let (l, r) = (at(-1.0), at(1.0));
+            let c = luma(x, y);
+            total += 1;
+            edge += usize::from((l - r).abs() > (c - (l + r) / 2.0).abs());
+        }
+    }
+    total > 0 && edge as f64 > options.max_edge_share * total as f64
+}
+
 /// The share of `samples` whose pixel in `photo` is plant-coloured.
 fn plant_share(samples: &[Point], photo: &RgbImage) -> f64 {
     let (w, h) = (f64::from(photo.width()) - 1.0, f64::from(photo.height()) - 1.0);
@@ -117,6 +167,7 @@ mod tests {
         border_px: 3.0,
         min_branch_px: 8.0,
         min_tree_px: 20.0,
+        max_edge_share: 0.5,
     };
 
     #[test]
@@ -142,5 +193,27 @@ mod tests {
         let bark = RgbImage::from_pixel(200, 160, image::Rgb([110, 80, 40]));
         let stem = [Point::new(100.0, 20.0), Point::new(101.0, 150.0)];
         assert!(!is_man_made(&stem, &bark, &OPTIONS));
+    }
+
+    #[test]
+    fn a_path_along_a_step_edge_is_an_edge_a_ridge_is_not() {
+        // A dark rail (x < 60) against a white wall; a bright 5-px root at x = 140 on grey paper.
+        let photo = RgbImage::from_fn(200, 160, |x, y| {
+            let _ = y;
+            if x < 60 {
+                image::Rgb([30, 30, 30])
+            } else if (138..=142).contains(&x) {
+                image::Rgb([230, 225, 210])
+            } else if x >= 100 {
+                image::Rgb([120, 120, 120])
+            } else {
+                image::Rgb([240, 240, 240])
+            }
+        });
+        let along_edge = [Point::new(60.0, 10.0), Point::new(60.0, 150.0)];
+        assert!(is_edge(&along_edge, &photo, 3.0, &OPTIONS));
+        let root = [Point::new(140.0, 10.0), Point::new(140.0, 150.0)];
+        assert!(!is_edge(&root, &photo, 5.0, &OPTIONS));
+        assert!(!is_edge(&along_edge, &photo, 3.0, &EvidenceOptions { max_edge_share: 1.0, ..OPTIONS }));
     }
 }

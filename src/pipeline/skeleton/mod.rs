@@ -37,6 +37,23 @@ pub struct SkeletonOptions {
     pub evidence: EvidenceOptions,
 }
 
+impl SkeletonOptions {
+    /// The same options with every length in pixels multiplied by `factor` (widths and shares are
+    /// relative already): for an analysed image `factor` times the size the values were chosen at.
+    pub fn scaled(&self, factor: f64) -> SkeletonOptions {
+        let mut o = *self;
+        let px = |v: f64| (v * factor).max(1.0);
+        o.graph.spur_min_px = px(o.graph.spur_min_px);
+        o.graph.bridge_px = px(o.graph.bridge_px);
+        o.hierarchy.tangent_px = (o.hierarchy.tangent_px as f64 * factor).round().max(3.0) as usize;
+        o.evidence.man_made_px = px(o.evidence.man_made_px);
+        o.evidence.border_px = px(o.evidence.border_px);
+        o.evidence.min_branch_px = px(o.evidence.min_branch_px);
+        o.evidence.min_tree_px = px(o.evidence.min_tree_px);
+        o
+    }
+}
+
 /// Counts over the traced structure (DESIGN.md §4a `structure`, less what the branches give).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct StructureCounts {
@@ -91,8 +108,17 @@ pub fn trace_branches(
         })
         .collect();
     let length = |k: usize| graph::path_length(&traced[k].pixels);
+    let mean_width = |k: usize| {
+        let pixels = &traced[k].pixels;
+        pixels.iter().map(|p| f64::from(width[p[1] as usize * stride + p[0] as usize])).sum::<f64>()
+            / pixels.len() as f64
+    };
     let mut keep: Vec<bool> = (0..traced.len())
-        .map(|k| length(k) >= ev.min_branch_px && !evidence::is_man_made(&polylines[k], photo, ev))
+        .map(|k| {
+            length(k) >= ev.min_branch_px
+                && !evidence::is_man_made(&polylines[k], photo, ev)
+                && !evidence::is_edge(&polylines[k], photo, mean_width(k), ev)
+        })
         .collect();
 
     // The nearest kept ancestor of each branch, and its order among the kept.
@@ -129,9 +155,6 @@ pub fn trace_branches(
             let (start, end) = (polyline[0], polyline[polyline.len() - 1]);
             let (theta_deg, rho_px) = normal_form(start, end).unwrap_or((0.0, 0.0));
             let pixels = &traced[k].pixels;
-            let mean_width =
-                pixels.iter().map(|p| f64::from(width[p[1] as usize * stride + p[0] as usize])).sum::<f64>()
-                    / pixels.len() as f64;
             Branch {
                 theta_deg,
                 rho_px,
@@ -139,7 +162,7 @@ pub fn trace_branches(
                 end,
                 votes: pixels.len() as u32,
                 polyline,
-                width_px: Some(mean_width),
+                width_px: Some(mean_width(k)),
                 order: Some(order[k]),
                 parent: parent[k].map(|q| position[&q]),
             }
