@@ -7,6 +7,8 @@
 //! - [`polyline`]: sampling, "within a tolerance", length recall/precision, branch matching.
 //! - [`rng`]: SplitMix64, the seeded generator behind every scene.
 //! - [`scene`]: the synthetic scenes and their ground truth.
+//! - [`families`]: the scene families (potted, orchard sky, orchard row, vine, shrub) with
+//!   per-branch polyline ground truth, their drawing toolkit and growth model.
 //! - [`score`]: counts and segment matching on the synthetic scenes.
 //! - [`roots`]: real root photos with human tracings (RSML) and the polyline scorer.
 //! - this module: [`evaluate`], the Markdown tables, [`found_polyline`] (the one place that reads a
@@ -36,6 +38,7 @@
 //!   count at full light.
 //!
 
+pub mod families;
 pub mod polyline;
 pub mod rng;
 pub mod roots;
@@ -54,6 +57,20 @@ use plantbranch::pipeline::{self, Options, OverlayMode, Preset};
 use rayon::prelude::*;
 use scene::{Photo, Scene, SceneSpec};
 use score::{ImageScore, Segment, Summary, summarize};
+
+/// Seeds parameters may be chosen on (`tune`, `diagnose`): the synthetic set's and the families'.
+pub const TUNING_SEEDS: [u64; 4] = [1, 3, 7, 11];
+/// Seeds the tables are reported on; never choose a parameter on them (`tune` refuses them).
+pub const REPORTING_SEEDS: [u64; 1] = [2013];
+
+/// `Err` with the reason when `seed` is a reporting seed (parameters are never chosen on those).
+pub fn check_tuning_seed(seed: u64) -> Result<(), String> {
+    if REPORTING_SEEDS.contains(&seed) {
+        Err(format!("seed {seed} is a reporting seed (REPORTING_SEEDS); tune on one of TUNING_SEEDS {TUNING_SEEDS:?}"))
+    } else {
+        Ok(())
+    }
+}
 
 /// Light levels every scene is photographed at: multipliers of linear intensity.
 pub const LIGHT_LEVELS: [f64; 3] = [1.0, 0.6, 0.35];

@@ -244,7 +244,7 @@ impl Scene {
     }
 }
 
-fn encode_jpeg(image: &RgbImage, quality: u8) -> Vec<u8> {
+pub(crate) fn encode_jpeg(image: &RgbImage, quality: u8) -> Vec<u8> {
     let mut bytes = Cursor::new(Vec::new());
     JpegEncoder::new_with_quality(&mut bytes, quality).encode_image(image).expect("encoding into memory cannot fail");
     bytes.into_inner()
@@ -254,46 +254,46 @@ fn encode_jpeg(image: &RgbImage, quality: u8) -> Vec<u8> {
 // Geometry
 
 #[derive(Debug, Clone, Copy)]
-struct V2 {
-    x: f64,
-    y: f64,
+pub(crate) struct V2 {
+    pub(crate) x: f64,
+    pub(crate) y: f64,
 }
 
 impl V2 {
-    fn new(x: f64, y: f64) -> V2 {
+    pub(crate) fn new(x: f64, y: f64) -> V2 {
         V2 { x, y }
     }
-    fn add(self, o: V2) -> V2 {
+    pub(crate) fn add(self, o: V2) -> V2 {
         V2::new(self.x + o.x, self.y + o.y)
     }
-    fn sub(self, o: V2) -> V2 {
+    pub(crate) fn sub(self, o: V2) -> V2 {
         V2::new(self.x - o.x, self.y - o.y)
     }
-    fn scale(self, k: f64) -> V2 {
+    pub(crate) fn scale(self, k: f64) -> V2 {
         V2::new(self.x * k, self.y * k)
     }
-    fn dot(self, o: V2) -> f64 {
+    pub(crate) fn dot(self, o: V2) -> f64 {
         self.x * o.x + self.y * o.y
     }
-    fn len(self) -> f64 {
+    pub(crate) fn len(self) -> f64 {
         self.x.hypot(self.y)
     }
     /// Perpendicular (rotated +90° in image coordinates).
-    fn perp(self) -> V2 {
+    pub(crate) fn perp(self) -> V2 {
         V2::new(-self.y, self.x)
     }
     /// Rotated by `deg` clockwise on screen (image y grows down).
-    fn rotate(self, deg: f64) -> V2 {
+    pub(crate) fn rotate(self, deg: f64) -> V2 {
         let (s, c) = deg.to_radians().sin_cos();
         V2::new(self.x * c - self.y * s, self.x * s + self.y * c)
     }
-    fn point(self) -> Point {
+    pub(crate) fn point(self) -> Point {
         Point::new(self.x, self.y)
     }
 }
 
 /// The unit vector pointing up, tilted `deg` clockwise (to the right).
-fn up_tilted(deg: f64) -> V2 {
+pub(crate) fn up_tilted(deg: f64) -> V2 {
     let (s, c) = deg.to_radians().sin_cos();
     V2::new(s, -c)
 }
@@ -315,7 +315,7 @@ fn segments_cross(a0: V2, a1: V2, b0: V2, b1: V2) -> bool {
     d1 * d2 < 0.0 && d3 * d4 < 0.0
 }
 
-fn point_segment_distance(p: V2, a: V2, b: V2) -> f64 {
+pub(crate) fn point_segment_distance(p: V2, a: V2, b: V2) -> f64 {
     let ab = b.sub(a);
     let t = (p.sub(a).dot(ab) / ab.dot(ab).max(1e-12)).clamp(0.0, 1.0);
     p.sub(a.add(ab.scale(t))).len()
@@ -329,10 +329,10 @@ fn undirected_angle_diff(a: V2, b: V2) -> f64 {
 // ---------------------------------------------------------------------------------------------
 // Colour
 
-type Rgb = [f32; 3];
+pub(crate) type Rgb = [f32; 3];
 
 /// sRGB (0–1) from hue (degrees), saturation and value.
-fn hsv(h: f64, s: f64, v: f64) -> [f64; 3] {
+pub(crate) fn hsv(h: f64, s: f64, v: f64) -> [f64; 3] {
     let h = h.rem_euclid(360.0) / 60.0;
     let c = v * s;
     let x = c * (1.0 - (h % 2.0 - 1.0).abs());
@@ -352,16 +352,16 @@ fn srgb_to_linear(c: f64) -> f64 {
     if c <= 0.04045 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) }
 }
 
-fn linear_to_srgb(c: f64) -> f64 {
+pub(crate) fn linear_to_srgb(c: f64) -> f64 {
     if c <= 0.003_130_8 { 12.92 * c } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 }
 }
 
 /// Linear albedo of an sRGB colour (components clamped to 0–1).
-fn linear(srgb: [f64; 3]) -> Rgb {
+pub(crate) fn linear(srgb: [f64; 3]) -> Rgb {
     srgb.map(|c| srgb_to_linear(c.clamp(0.0, 1.0)) as f32)
 }
 
-fn times(c: Rgb, k: f64) -> Rgb {
+pub(crate) fn times(c: Rgb, k: f64) -> Rgb {
     c.map(|v| (f64::from(v) * k).min(1.0) as f32)
 }
 
@@ -623,10 +623,10 @@ impl Layout {
     }
 }
 
-const LUT_SIZE: usize = 4096;
+pub(crate) const LUT_SIZE: usize = 4096;
 
 /// sRGB 8-bit values (unrounded) of linear intensities `i / (LUT_SIZE − 1)`.
-fn srgb_lut() -> Vec<f32> {
+pub(crate) fn srgb_lut() -> Vec<f32> {
     (0..LUT_SIZE).map(|i| (255.0 * linear_to_srgb(i as f64 / (LUT_SIZE - 1) as f64)) as f32).collect()
 }
 

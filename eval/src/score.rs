@@ -153,9 +153,35 @@ impl ImageScore {
     /// Adds the polyline scores of `found` centrelines against `truth` within `tolerance_px`.
     pub fn with_polylines(self, found: &[Vec<Point>], truth: &[TrueBranch], tolerance_px: f64) -> ImageScore {
         let truth: Vec<Vec<Point>> = truth.iter().map(TrueBranch::polyline).collect();
-        let (recalled_length_px, true_length_px) = near_length(&truth, found, tolerance_px);
-        let (precise_length_px, found_length_px) = near_length(found, &truth, tolerance_px);
-        let branches_matched = match_polylines(found, &truth, tolerance_px).len();
+        self.with_polyline_scores(found, &truth, &truth, tolerance_px)
+    }
+
+    /// Scores found centrelines against true ones only (no segment matching: `matched` is 0):
+    /// counts, recall and branch matches against `scored`, length precision against `woody` (every
+    /// true centreline, scored or not; a superset of `scored`).
+    pub fn from_polylines(
+        scene: usize,
+        light: f64,
+        found: &[Vec<Point>],
+        scored: &[Vec<Point>],
+        woody: &[Vec<Point>],
+        tolerance_px: f64,
+    ) -> ImageScore {
+        let counts =
+            ImageScore { scene, light, true_count: scored.len(), found_count: found.len(), ..ImageScore::default() };
+        counts.with_polyline_scores(found, scored, woody, tolerance_px)
+    }
+
+    fn with_polyline_scores(
+        self,
+        found: &[Vec<Point>],
+        scored: &[Vec<Point>],
+        woody: &[Vec<Point>],
+        tolerance_px: f64,
+    ) -> ImageScore {
+        let (recalled_length_px, true_length_px) = near_length(scored, found, tolerance_px);
+        let (precise_length_px, found_length_px) = near_length(found, woody, tolerance_px);
+        let branches_matched = match_polylines(found, scored, tolerance_px).len();
         ImageScore { true_length_px, found_length_px, recalled_length_px, precise_length_px, branches_matched, ..self }
     }
 }
