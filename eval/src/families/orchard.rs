@@ -36,11 +36,11 @@ fn trunk(r: &mut SplitMix64, foot: V2, length: f64, w0: f64, bend: &Bend, colour
 fn crown(r: &mut SplitMix64, plants: &mut Vec<Planned>, s: f64, h: f64, droop: f64, twig_v: f64) {
     let branching = Branching {
         max_order: if r.chance(0.6) { 3 } else { 2 },
-        per_100px: [r.uniform(1.0, 1.8), r.uniform(0.8, 1.5), r.uniform(0.4, 1.0)],
+        per_100px: [r.uniform(1.6, 2.6), r.uniform(1.4, 2.4), r.uniform(0.8, 1.6)],
         angle_deg: (25.0, 65.0),
-        length_ratio: (0.4, 0.9),
+        length_ratio: (0.45, 0.9),
         width_ratio: (0.35, 0.7),
-        along: (0.3, 0.92),
+        along: (0.25, 0.9),
         min_length_px: 0.05 * h,
         min_width_px: 1.2 * s,
         bend: Bend { curl_deg: r.uniform(15.0, 40.0), wave_deg: r.uniform(4.0, 12.0), droop },

@@ -1,0 +1,151 @@
+//! The scene families in CI: their ground truth keeps its rules, the generator is deterministic,
+//! `tune` refuses the reporting seeds, and the `default` preset of both models stays above floors
+//! on a small fixed set of every family: the first [`SCENES`] scenes of the reporting seed at the
+//! three light levels, 384×512.
+//!
+//! Floors are set ≈ 0.05 under the figures measured when they were set (in the comments), count
+//! errors ≈ 20 % over; `cargo test --profile test -p plantbranch-eval --test families --
+//! --nocapture` prints the table. Raise them when the detector improves, never above the measured
+//! value. `cargo run --profile test -p plantbranch-eval --bin families` prints the reporting table.
+
+use plantbranch::pipeline::{Model, Options, Preset};
+use plantbranch_eval::families::{
+    FAMILY_SIZE, FAMILY_TABLE_HEADER, Family, FamilyScene, MIN_LENGTH_FRACTION, MIN_VISIBLE_FRACTION, all_family_specs,
+    evaluate_families, family_specs, markdown_family_row,
+};
+use plantbranch_eval::polyline::path_length_px;
+use plantbranch_eval::{LIGHT_LEVELS, REPORTING_SEEDS, TUNING_SEEDS, check_tuning_seed};
+
+const SCENES: usize = 2;
+
+/// Floors of one family and model: length recall, length precision, branch recall (all ≥) and
+/// mean absolute count error (≤).
+#[derive(Debug, Clone, Copy)]
+struct Floors {
+    length_recall: f64,
+    length_precision: f64,
+    branch_recall: f64,
+    max_mean_abs_count_error: f64,
+}
+
+const fn floors(length_recall: f64, length_precision: f64, branch_recall: f64, max_err: f64) -> Floors {
+    Floors { length_recall, length_precision, branch_recall, max_mean_abs_count_error: max_err }
+}
+
+/// `model=skeleton`, `default` preset, per family in [`Family::ALL`] order.
+const SKELETON_FLOORS: [Floors; 5] = [
+    floors(0.90, 0.34, 0.81, 17.0), // potted: measured 0.959 / 0.392 / 0.867 / 14.00
+    floors(0.63, 0.67, 0.43, 10.5), // orchard-sky: 0.686 / 0.721 / 0.482 / 8.50
+    floors(0.47, 0.49, 0.29, 6.5),  // orchard-row: 0.529 / 0.549 / 0.345 / 5.17
+    floors(0.93, 0.10, 0.36, 69.0), // vine: 0.984 / 0.153 / 0.417 / 57.00 (the bricks' mortar)
+    floors(0.89, 0.74, 0.36, 12.5), // shrub: 0.942 / 0.790 / 0.417 / 10.17
+];
+
+/// `model=lines`, `default` preset: floors only where the line model finds the plant at all
+/// (it finds ≤ 0.1 of the trees' length, so theirs are zero).
+const LINE_FLOORS: [Floors; 5] = [
+    floors(0.49, 0.39, 0.25, 2.5),  // potted: 0.541 / 0.448 / 0.300 / 2.00
+    floors(0.0, 0.0, 0.0, 30.0),    // orchard-sky: 0.089 / 0.597 / 0.035 / 22.33
+    floors(0.0, 0.0, 0.0, 30.0),    // orchard-row: 0.070 / 0.256 / 0.000 / 24.83
+    floors(0.18, 0.09, 0.0, 4.0),   // vine: 0.238 / 0.141 / 0.000 / 3.17
+    floors(0.34, 0.86, 0.13, 10.0), // shrub: 0.395 / 0.913 / 0.179 / 8.33
+];
+
+#[test]
+fn both_models_stay_above_their_floors_on_every_family() {
+    let specs = all_family_specs(SCENES, REPORTING_SEEDS[0], FAMILY_SIZE);
+    let models = [Model::Skeleton, Model::Lines];
+    let options: Vec<Options> = models.iter().map(|&m| Options::preset_for(Preset::Default, m)).collect();
+    let results = evaluate_families(&specs, &options, &LIGHT_LEVELS);
+    print!("{FAMILY_TABLE_HEADER}");
+    for (f, family) in Family::ALL.into_iter().enumerate() {
+        for (o, (model, table)) in models.iter().zip([&SKELETON_FLOORS, &LINE_FLOORS]).enumerate() {
+            let s = results.summary(o, Some(family));
+            print!("{}", markdown_family_row(family.as_str(), model.as_str(), &s));
+            assert_eq!(s.images, SCENES * LIGHT_LEVELS.len());
+            let floor = table[f];
+            let what = format!("{} {}", family.as_str(), model.as_str());
+            assert!(s.length_recall >= floor.length_recall, "{what}: length recall {}", s.length_recall);
+            assert!(s.length_precision >= floor.length_precision, "{what}: length precision {}", s.length_precision);
+            assert!(s.branch_recall >= floor.branch_recall, "{what}: branch recall {}", s.branch_recall);
+            assert!(
+                s.mean_abs_count_error <= floor.max_mean_abs_count_error,
+                "{what}: mean abs count error {}",
+                s.mean_abs_count_error
+            );
+        }
+    }
+    assert_eq!(results.failures, vec![0, 0], "some analyses failed");
+}
+
+#[test]
+fn the_ground_truth_keeps_its_rules() {
+    let (w, h) = (f64::from(FAMILY_SIZE.0), f64::from(FAMILY_SIZE.1));
+    for family in Family::ALL {
+        let (mut curved, mut deepest) = (0usize, 0u32);
+        for spec in family_specs(family, 6, TUNING_SEEDS[1], FAMILY_SIZE) {
+            let t = FamilyScene::generate(&spec).truth;
+            let what = format!("{} {}", family.as_str(), spec.index);
+            assert!(t.count >= 1, "{what}: nothing to score");
+            assert_eq!(t.count, t.branches.iter().filter(|b| b.scored).count());
+            assert_eq!(t.branches[0].order, 0, "{what}: the stem or trunk comes first");
+            for (k, b) in t.branches.iter().enumerate() {
+                assert_eq!(b.polyline.len(), b.width_px.len(), "{what} #{k}");
+                assert!(b.width_px.iter().all(|&v| v > 0.0), "{what} #{k}: widths");
+                assert!((0.0..=1.0).contains(&b.visible_fraction), "{what} #{k}");
+                match b.parent {
+                    None => assert_eq!(b.order, 0, "{what} #{k}"),
+                    Some(p) => {
+                        assert!(p < k, "{what} #{k}: parents come first");
+                        assert_eq!(t.branches[p].order + 1, b.order, "{what} #{k}: order = parent's + 1");
+                    }
+                }
+                let points = b.points();
+                assert!(points.iter().all(|p| (0.0..w).contains(&p.x) && (0.0..h).contains(&p.y)), "{what} #{k}");
+                if b.scored {
+                    assert!(b.visible_fraction >= MIN_VISIBLE_FRACTION);
+                    let length = path_length_px(&points);
+                    assert!(length >= MIN_LENGTH_FRACTION * h - 1e-9, "{what} #{k}: {length}");
+                    let (a, z) = (points[0], points[points.len() - 1]);
+                    let bow = points.iter().map(|p| p.distance_to_segment(a, z)).fold(0.0, f64::max);
+                    curved += usize::from(bow > 2.0);
+                    deepest = deepest.max(b.order);
+                }
+            }
+        }
+        assert!(curved > 0, "{}: no curved branch", family.as_str());
+        assert!(deepest >= 1, "{}: no side branch", family.as_str());
+        if matches!(family, Family::OrchardSky | Family::OrchardRow | Family::Shrub | Family::Vine) {
+            assert!(deepest >= 2, "{}: no second order", family.as_str());
+        }
+    }
+}
+
+#[test]
+fn the_families_are_deterministic_and_thread_count_independent() {
+    for family in Family::ALL {
+        let first = || {
+            let spec = family_specs(family, 1, TUNING_SEEDS[0], FAMILY_SIZE)[0];
+            FamilyScene::generate(&spec).photographs(&[0.6]).remove(0)
+        };
+        let a = first();
+        assert_eq!(a.jpeg, first().jpeg, "{}: same seed, different bytes", family.as_str());
+        let single = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(first);
+        assert_eq!(a.jpeg, single.jpeg, "{}: bytes depend on the thread count", family.as_str());
+        let other = family_specs(family, 2, TUNING_SEEDS[0], FAMILY_SIZE)[1];
+        assert_ne!(a.jpeg, FamilyScene::generate(&other).photographs(&[0.6]).remove(0).jpeg);
+    }
+    // A longer set starts with the shorter one.
+    assert_eq!(family_specs(Family::Vine, 3, 5, FAMILY_SIZE)[..], family_specs(Family::Vine, 7, 5, FAMILY_SIZE)[..3]);
+}
+
+#[test]
+fn tuning_refuses_the_reporting_seeds() {
+    for seed in REPORTING_SEEDS {
+        assert!(check_tuning_seed(seed).is_err());
+        assert!(!TUNING_SEEDS.contains(&seed));
+    }
+    for seed in TUNING_SEEDS {
+        assert!(check_tuning_seed(seed).is_ok());
+    }
+}
