@@ -13,9 +13,10 @@
 //! - [`roots`]: real root photos with human tracings (RSML) and the polyline scorer.
 //! - this module: [`evaluate`], the Markdown tables, [`found_polyline`] (the one place that reads a
 //!   found branch's centreline) and [`options_from_overrides`].
-//! - tools (`src/bin/`): `eval` (the synthetic table), `tune` (variants side by side), `diagnose`
-//!   (per-photo failures), `roots` (the real-roots table): `cargo run --release -p plantbranch-eval
-//!   --bin NAME -- --help`.
+//! - tools (`src/bin/`): `eval` (the synthetic table), `families` (the scene families' table of
+//!   both models × both presets, the tuning–reporting gap, contact sheets), `tune` (variants side
+//!   by side; refuses [`REPORTING_SEEDS`]), `diagnose` (per-photo failures), `roots` (the
+//!   real-roots table): `cargo run --release -p plantbranch-eval --bin NAME -- --help`.
 //!
 //! A set is `N` scenes × [`LIGHT_LEVELS`] (100%, 60% and 35% of the linear light); each scene
 //! depends only on the set's seed and its index, and the results do not depend on the number of

@@ -104,6 +104,8 @@ pub struct Leaf {
     pub colour: Rgb,
     /// Brightness of the midrib relative to the blade (1 = none drawn).
     pub midrib: f64,
+    /// Seed of the blade's mottle.
+    pub seed: u64,
 }
 
 impl Leaf {
@@ -314,7 +316,9 @@ impl Canvas {
                 let d = (across.abs() - hw).max(-along).max(along - leaf.length);
                 let c = coverage(d);
                 let v = (across / half.max(0.5)).clamp(-1.0, 1.0);
-                let mut k = 0.92 + 0.1 * v;
+                // Lit on one side of the midrib, a little darker towards the tip, a faint mottle.
+                let mut k =
+                    (0.92 + 0.1 * v) * (1.04 - 0.1 * u) * (1.0 + 0.06 * value_noise(leaf.seed, along / 2.5 + 7.0 * v));
                 if leaf.midrib != 1.0 && across.abs() < 0.6 && (0.05..0.9).contains(&u) {
                     k *= leaf.midrib;
                 }
@@ -368,6 +372,13 @@ impl Canvas {
             (((0.5 - d / soft_px.max(1.0)).clamp(0.0, 1.0) * opacity) as f32, colour)
         };
         self.blend_rows(y0, y1, &paint, None);
+    }
+
+    /// Darkens the canvas where `shade` (a canvas of the same size, 1 = unshaded) is dark: each
+    /// pixel is multiplied by `1 − strength · (1 − shade)`; labels unchanged.
+    pub fn shade_by(&mut self, shade: &Canvas, strength: f64) {
+        let k = strength as f32;
+        self.pixels.par_iter_mut().zip(&shade.pixels).for_each(|(v, &s)| *v *= 1.0 - k * (1.0 - s));
     }
 
     /// Gaussian blur of the albedo with standard deviation `sigma_px` (separable, edges clamped).
@@ -515,6 +526,7 @@ mod tests {
             shape: LeafShape::Elliptic,
             colour: [0.2, 0.5, 0.1],
             midrib: 1.0,
+            seed: 2,
         });
         assert_eq!(c.label_at(20.0, 20.0), Label::Occluder);
     }

@@ -4,7 +4,7 @@
 use super::Drawn;
 use super::draw::{Camera, Canvas};
 use super::growth::{Bend, Branching, Planned, grow_children, grow_path};
-use super::scenery::{Foliage, Pot, bark, draw_foliage, draw_indoor, draw_plants};
+use super::scenery::{Foliage, Pot, bark, cast_shadow, draw_foliage, draw_indoor, draw_plants};
 use crate::rng::SplitMix64;
 use crate::scene::{REFERENCE_HEIGHT_PX, up_tilted};
 
@@ -26,6 +26,15 @@ fn planted_stem(
     let v = r.uniform(0.2, 0.42);
     let colour = bark(r, v);
     Planned { colours: vec![colour; points.len()], points, widths, order: 0, parent: None, hidden_base_px: below }
+}
+
+/// Half the time, the plant's soft shadow on the wall (a lamp or a window to one side).
+fn maybe_shadow(r: &mut SplitMix64, canvas: &mut Canvas, plants: &[Planned], s: f64) {
+    if r.chance(0.5) {
+        let offset = crate::scene::V2::new(r.sign() * s * r.uniform(8.0, 40.0), s * r.uniform(-5.0, 15.0));
+        let (blur, strength) = (s * r.uniform(1.5, 6.0), r.uniform(0.15, 0.4));
+        cast_shadow(canvas, plants, offset, blur, strength);
+    }
 }
 
 /// The potted plant indoors.
@@ -56,6 +65,7 @@ pub(super) fn draw_potted(r: &mut SplitMix64, width: usize, height: usize) -> Dr
     };
     let bark_v = r.uniform(0.2, 0.42);
     grow_children(r, &mut plants, 0, &branching, &|r| bark(r, bark_v));
+    maybe_shadow(r, &mut canvas, &plants, s);
     draw_plants(&mut canvas, &plants, r.uniform(0.0, 0.25), r.next_u64());
     pot.draw(r, &mut canvas);
     let foliage = Foliage {
@@ -106,6 +116,7 @@ pub(super) fn draw_shrub(r: &mut SplitMix64, width: usize, height: usize) -> Dra
     for stem in 0..plants.len() {
         grow_children(r, &mut plants, stem, &branching, &|r| bark(r, bark_v));
     }
+    maybe_shadow(r, &mut canvas, &plants, s);
     draw_plants(&mut canvas, &plants, r.uniform(0.05, 0.3), r.next_u64());
     pot.draw(r, &mut canvas);
     let foliage = Foliage {

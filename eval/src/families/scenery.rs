@@ -36,6 +36,25 @@ pub fn draw_plants(canvas: &mut Canvas, plants: &[Planned], texture: f64, seed: 
     }
 }
 
+/// The soft shadow of `plants` cast on the wall behind, offset by `offset` and blurred over
+/// `blur_px`, darkening it by up to `strength` (a lamp or window to one side): drawn before them.
+pub fn cast_shadow(canvas: &mut Canvas, plants: &[Planned], offset: V2, blur_px: f64, strength: f64) {
+    let mut shade = Canvas::new(canvas.width, canvas.height, [1.0; 3]);
+    for p in plants {
+        let stroke = Stroke {
+            points: p.points.iter().map(|q| q.add(offset)).collect(),
+            widths: p.widths.clone(),
+            colours: vec![[0.0; 3]; p.points.len()],
+            shading: 0.0,
+            texture: 0.0,
+            seed: 0,
+        };
+        shade.draw_stroke(&stroke, Label::Background);
+    }
+    shade.blur(blur_px);
+    canvas.shade_by(&shade, strength);
+}
+
 /// A lit indoor wall (hue, gradient) with, at random, a wall corner, a shelf, a door frame and a
 /// table top below `table_y`: long straight edges that are not plant. Returns the wall colour.
 pub fn draw_indoor(r: &mut SplitMix64, canvas: &mut Canvas, plant_x: f64, table_y: f64) -> Rgb {
@@ -313,6 +332,7 @@ pub fn draw_foliage(r: &mut SplitMix64, canvas: &mut Canvas, plants: &[Planned],
                 shape,
                 colour: leaf_green(r, f.hue, f.value),
                 midrib,
+                seed: r.next_u64(),
             });
         }
     }
