@@ -87,7 +87,7 @@ fn small(image: &RgbImage, height: u32) -> RgbImage {
 /// `docs/families/<family>.png`: four scenes at full light and the first one's ground truth;
 /// `<family>_lines.png`, `<family>_skeleton.png`: the first scene's overlay with `default`.
 fn write_sheets(dir: &Path, family: Family, seed: u64) -> Result<(), String> {
-    const TILE_H: u32 = 192;
+    const TILE_H: u32 = 160;
     let specs = family_specs(family, 4, seed, FAMILY_SIZE);
     let mut tiles = Vec::new();
     let mut first = None;
