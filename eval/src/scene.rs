@@ -389,18 +389,23 @@ struct Polygon {
     half_width: f64,
 }
 
+/// Per edge of a convex polygon (vertices in order): a point on it and its outward unit normal.
+pub(crate) fn outward_edges(vertices: &[V2]) -> Vec<(V2, V2)> {
+    let n = vertices.len();
+    let centroid = vertices.iter().fold(V2::new(0.0, 0.0), |a, &v| a.add(v)).scale(1.0 / n as f64);
+    (0..n)
+        .map(|i| {
+            let (a, b) = (vertices[i], vertices[(i + 1) % n]);
+            let e = b.sub(a);
+            let normal = e.perp().scale(1.0 / e.len());
+            (a, if centroid.sub(a).dot(normal) > 0.0 { normal.scale(-1.0) } else { normal })
+        })
+        .collect()
+}
+
 impl Polygon {
     fn new(vertices: Vec<V2>, colour: Rgb, centre_x: f64, half_width: f64) -> Polygon {
-        let n = vertices.len();
-        let centroid = vertices.iter().fold(V2::new(0.0, 0.0), |a, &v| a.add(v)).scale(1.0 / n as f64);
-        let edges = (0..n)
-            .map(|i| {
-                let (a, b) = (vertices[i], vertices[(i + 1) % n]);
-                let e = b.sub(a);
-                let normal = e.perp().scale(1.0 / e.len());
-                (a, if centroid.sub(a).dot(normal) > 0.0 { normal.scale(-1.0) } else { normal })
-            })
-            .collect();
+        let edges = outward_edges(&vertices);
         Polygon { vertices, edges, colour, centre_x, half_width }
     }
 }

@@ -11,7 +11,7 @@ use image::{ImageFormat, RgbImage};
 use rayon::prelude::*;
 
 use crate::rng::SplitMix64;
-use crate::scene::{LUT_SIZE, Photo, Rgb, V2, encode_jpeg, point_segment_distance, srgb_lut};
+use crate::scene::{LUT_SIZE, Photo, Rgb, V2, encode_jpeg, outward_edges, point_segment_distance, srgb_lut};
 
 /// What is on top at a pixel: nothing woody, an occluder (leaf, pot, pole), or branch `k`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -331,16 +331,7 @@ impl Canvas {
     /// Fills a convex polygon (vertices in order) with horizontal cylinder shading about
     /// `centre_x` ± `half_width`, as an occluder.
     pub fn fill_convex(&mut self, vertices: &[V2], colour: Rgb, centre_x: f64, half_width: f64) {
-        let n = vertices.len();
-        let centroid = vertices.iter().fold(V2::new(0.0, 0.0), |a, &v| a.add(v)).scale(1.0 / n as f64);
-        let edges: Vec<(V2, V2)> = (0..n)
-            .map(|i| {
-                let (a, b) = (vertices[i], vertices[(i + 1) % n]);
-                let e = b.sub(a);
-                let normal = e.perp().scale(1.0 / e.len());
-                (a, if centroid.sub(a).dot(normal) > 0.0 { normal.scale(-1.0) } else { normal })
-            })
-            .collect();
+        let edges = outward_edges(vertices);
         let (lo, hi) = bounds_of(vertices);
         let (x0, x1, y0, y1) = pixel_box(lo, hi, 2.0, self.width, self.height);
         if x0 >= x1 || y0 >= y1 {

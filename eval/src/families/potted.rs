@@ -2,9 +2,9 @@
 //! more variously) and a potted shrub (several curved stems forking into up to three orders).
 
 use super::Drawn;
-use super::draw::{Camera, Canvas};
+use super::draw::Canvas;
 use super::growth::{Bend, Branching, Planned, grow_children, grow_path};
-use super::scenery::{Foliage, Pot, bark, cast_shadow, draw_foliage, draw_indoor, draw_plants};
+use super::scenery::{Foliage, Pot, bark, cast_shadow, draw_indoor, finish};
 use crate::rng::SplitMix64;
 use crate::scene::{REFERENCE_HEIGHT_PX, up_tilted};
 
@@ -37,14 +37,20 @@ fn maybe_shadow(r: &mut SplitMix64, canvas: &mut Canvas, plants: &[Planned], s: 
     }
 }
 
+/// A pot and the room it stands in.
+fn room(r: &mut SplitMix64, width: usize, height: usize) -> (Pot, Canvas) {
+    let pot = Pot::random(r, width as f64, height as f64);
+    let mut canvas = Canvas::new(width, height, [0.5; 3]);
+    let table_y = pot.bottom - height as f64 * r.uniform(0.03, 0.07);
+    draw_indoor(r, &mut canvas, pot.x, table_y);
+    (pot, canvas)
+}
+
 /// The potted plant indoors.
 pub(super) fn draw_potted(r: &mut SplitMix64, width: usize, height: usize) -> Drawn {
-    let (w, h) = (width as f64, height as f64);
+    let h = height as f64;
     let s = h / REFERENCE_HEIGHT_PX;
-    let pot = Pot::random(r, w, h);
-    let mut canvas = Canvas::new(width, height, [0.5; 3]);
-    let table_y = pot.bottom - h * r.uniform(0.03, 0.07);
-    draw_indoor(r, &mut canvas, pot.x, table_y);
+    let (pot, mut canvas) = room(r, width, height);
     let stem_w0 = s * r.uniform(4.0, 9.0);
     let stem_bend = Bend { curl_deg: r.uniform(0.0, 12.0), wave_deg: r.uniform(0.0, 3.0), droop: 0.0 };
     let length = (h * r.uniform(0.5, 0.72)).min(pot.top - 0.05 * h);
@@ -66,9 +72,7 @@ pub(super) fn draw_potted(r: &mut SplitMix64, width: usize, height: usize) -> Dr
     let bark_v = r.uniform(0.2, 0.42);
     grow_children(r, &mut plants, 0, &branching, &|r| bark(r, bark_v));
     maybe_shadow(r, &mut canvas, &plants, s);
-    draw_plants(&mut canvas, &plants, r.uniform(0.0, 0.25), r.next_u64());
-    pot.draw(r, &mut canvas);
-    let foliage = Foliage {
+    let foliage = |r: &mut SplitMix64| Foliage {
         per_100px: r.uniform(0.5, 2.5),
         from_order: 0,
         length: (0.04, 0.09),
@@ -77,18 +81,14 @@ pub(super) fn draw_potted(r: &mut SplitMix64, width: usize, height: usize) -> Dr
         hue: r.uniform(80.0, 130.0),
         value: r.uniform(0.3, 0.6),
     };
-    draw_foliage(r, &mut canvas, &plants, &foliage);
-    Drawn { canvas, plants, camera: Camera::random(r, s) }
+    finish(r, canvas, plants, (0.0, 0.25), &|r, canvas| pot.draw(r, canvas), &foliage)
 }
 
 /// The potted shrub: 2–4 stems from the soil, curved and forking, drooping tips, leaves.
 pub(super) fn draw_shrub(r: &mut SplitMix64, width: usize, height: usize) -> Drawn {
-    let (w, h) = (width as f64, height as f64);
+    let h = height as f64;
     let s = h / REFERENCE_HEIGHT_PX;
-    let pot = Pot::random(r, w, h);
-    let mut canvas = Canvas::new(width, height, [0.5; 3]);
-    let table_y = pot.bottom - h * r.uniform(0.03, 0.07);
-    draw_indoor(r, &mut canvas, pot.x, table_y);
+    let (pot, mut canvas) = room(r, width, height);
     let bark_v = r.uniform(0.18, 0.4);
     let mut plants = Vec::new();
     let stems = r.between(2, 4);
@@ -117,9 +117,7 @@ pub(super) fn draw_shrub(r: &mut SplitMix64, width: usize, height: usize) -> Dra
         grow_children(r, &mut plants, stem, &branching, &|r| bark(r, bark_v));
     }
     maybe_shadow(r, &mut canvas, &plants, s);
-    draw_plants(&mut canvas, &plants, r.uniform(0.05, 0.3), r.next_u64());
-    pot.draw(r, &mut canvas);
-    let foliage = Foliage {
+    let foliage = |r: &mut SplitMix64| Foliage {
         per_100px: r.uniform(0.5, 2.5),
         from_order: 1,
         length: (0.025, 0.06),
@@ -128,6 +126,5 @@ pub(super) fn draw_shrub(r: &mut SplitMix64, width: usize, height: usize) -> Dra
         hue: r.uniform(75.0, 130.0),
         value: r.uniform(0.3, 0.6),
     };
-    draw_foliage(r, &mut canvas, &plants, &foliage);
-    Drawn { canvas, plants, camera: Camera::random(r, s) }
+    finish(r, canvas, plants, (0.05, 0.3), &|r, canvas| pot.draw(r, canvas), &foliage)
 }

@@ -2,7 +2,8 @@
 //! sky with clouds and a horizon, grass, brick walls, poles, wires, foliage on branches, and
 //! drawing the planned branches themselves.
 
-use super::draw::{Canvas, Label, Leaf, LeafShape, Stroke, value_noise};
+use super::Drawn;
+use super::draw::{Camera, Canvas, Label, Leaf, LeafShape, Stroke, value_noise};
 use super::growth::{Planned, arc_length, at_arc};
 use crate::rng::SplitMix64;
 use crate::scene::{Rgb, V2, hsv, linear, times};
@@ -53,6 +54,26 @@ pub fn cast_shadow(canvas: &mut Canvas, plants: &[Planned], offset: V2, blur_px:
     }
     shade.blur(blur_px);
     canvas.shade_by(&shade, strength);
+}
+
+/// The end every family's drawing shares: the plants (bark texture of an amplitude drawn from
+/// `texture`), then `over_plants` (a pot over the stems' feet), then the leaves of `foliage`; the
+/// camera is drawn last.
+pub fn finish(
+    r: &mut SplitMix64,
+    mut canvas: Canvas,
+    plants: Vec<Planned>,
+    texture: (f64, f64),
+    over_plants: &dyn Fn(&mut SplitMix64, &mut Canvas),
+    foliage: &dyn Fn(&mut SplitMix64) -> Foliage,
+) -> Drawn {
+    let amplitude = r.uniform(texture.0, texture.1);
+    draw_plants(&mut canvas, &plants, amplitude, r.next_u64());
+    over_plants(r, &mut canvas);
+    let f = foliage(r);
+    draw_foliage(r, &mut canvas, &plants, &f);
+    let scale = canvas.height as f64 / crate::scene::REFERENCE_HEIGHT_PX;
+    Drawn { canvas, plants, camera: Camera::random(r, scale) }
 }
 
 /// A lit indoor wall (hue, gradient) with, at random, a wall corner, a shelf, a door frame and a

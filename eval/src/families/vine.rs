@@ -3,11 +3,9 @@
 //! brick wall, a plain wall or a field.
 
 use super::Drawn;
-use super::draw::{Camera, Canvas};
+use super::draw::Canvas;
 use super::growth::{Bend, Branching, Planned, grow_children};
-use super::scenery::{
-    Foliage, bark, draw_bricks, draw_foliage, draw_indoor, draw_outdoor, draw_plants, draw_pole, draw_wire,
-};
+use super::scenery::{Foliage, bark, draw_bricks, draw_indoor, draw_outdoor, draw_pole, draw_wire, finish};
 use crate::rng::SplitMix64;
 use crate::scene::{REFERENCE_HEIGHT_PX, V2, hsv, linear};
 
@@ -158,8 +156,7 @@ pub(super) fn draw_vine(r: &mut SplitMix64, width: usize, height: usize) -> Draw
             linear(hsv(r.uniform(40.0, 80.0), r.uniform(0.3, 0.6), r.uniform(0.25, 0.45)))
         });
     }
-    draw_plants(&mut canvas, &plants, r.uniform(0.1, 0.35), r.next_u64());
-    let foliage = Foliage {
+    let foliage = |r: &mut SplitMix64| Foliage {
         per_100px: r.uniform(1.0, 4.0),
         from_order: 2,
         length: (0.03, 0.07),
@@ -168,6 +165,5 @@ pub(super) fn draw_vine(r: &mut SplitMix64, width: usize, height: usize) -> Draw
         hue: r.uniform(70.0, 120.0),
         value: r.uniform(0.3, 0.6),
     };
-    draw_foliage(r, &mut canvas, &plants, &foliage);
-    Drawn { canvas, plants, camera: Camera::random(r, s) }
+    finish(r, canvas, plants, (0.1, 0.35), &|_, _| {}, &foliage)
 }
