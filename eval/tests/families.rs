@@ -4,7 +4,7 @@
 //! three light levels, 384×512.
 //!
 //! Floors are set ≈ 0.05 under the figures measured when they were set (in the comments), count
-//! errors ≈ 20 % over; `cargo test --profile test -p plantbranch-eval --test families --
+//! errors 20 % + 1 over; `cargo test --profile test -p plantbranch-eval --test families --
 //! --nocapture` prints the table. Raise them when the detector improves, never above the measured
 //! value. `cargo run --profile test -p plantbranch-eval --bin families` prints the reporting table.
 
@@ -34,21 +34,21 @@ const fn floors(length_recall: f64, length_precision: f64, branch_recall: f64, m
 
 /// `model=skeleton`, `default` preset, per family in [`Family::ALL`] order.
 const SKELETON_FLOORS: [Floors; 5] = [
-    floors(0.90, 0.40, 0.76, 12.5), // potted: measured 0.959 / 0.458 / 0.818 / 10.00
-    floors(0.63, 0.67, 0.43, 10.5), // orchard-sky: 0.686 / 0.721 / 0.482 / 8.50
-    floors(0.47, 0.49, 0.29, 6.5),  // orchard-row: 0.529 / 0.549 / 0.345 / 5.17
-    floors(0.93, 0.10, 0.36, 69.0), // vine: 0.984 / 0.153 / 0.417 / 57.00 (the bricks' mortar)
-    floors(0.86, 0.73, 0.55, 11.0), // shrub: 0.913 / 0.783 / 0.602 / 9.00
+    floors(0.71, 0.42, 0.70, 17.8), // potted: measured 0.764 / 0.475 / 0.750 / 14.00
+    floors(0.81, 0.81, 0.60, 2.4),  // orchard-sky: 0.865 / 0.857 / 0.654 / 1.17
+    floors(0.54, 0.51, 0.40, 10.8), // orchard-row: 0.590 / 0.557 / 0.447 / 8.17
+    floors(0.94, 0.09, 0.53, 68.0), // vine: 0.987 / 0.140 / 0.583 / 55.83 (the bricks' mortar)
+    floors(0.94, 0.59, 0.63, 18.0), // shrub: 0.988 / 0.645 / 0.676 / 14.17
 ];
 
-/// `model=lines`, `default` preset: floors only where the line model finds the plant at all
-/// (it finds ≤ 0.1 of the trees' length, so theirs are zero).
+/// `model=lines`, `default` preset (on the trees it finds under a quarter of the length, so the
+/// floors there guard little more than its precision).
 const LINE_FLOORS: [Floors; 5] = [
-    floors(0.17, 0.21, 0.04, 4.8),  // potted: 0.225 / 0.266 / 0.091 / 3.83
-    floors(0.0, 0.0, 0.0, 30.0),    // orchard-sky: 0.089 / 0.597 / 0.035 / 22.33
-    floors(0.0, 0.0, 0.0, 30.0),    // orchard-row: 0.070 / 0.256 / 0.000 / 24.83
-    floors(0.18, 0.09, 0.0, 4.0),   // vine: 0.238 / 0.141 / 0.000 / 3.17
-    floors(0.33, 0.90, 0.09, 14.0), // shrub: 0.389 / 0.958 / 0.140 / 11.67
+    floors(0.07, 0.50, 0.07, 3.6),  // potted: 0.124 / 0.549 / 0.125 / 2.17
+    floors(0.19, 0.95, 0.05, 26.0), // orchard-sky: 0.236 / 0.997 / 0.101 / 20.83
+    floors(0.12, 0.79, 0.00, 23.0), // orchard-row: 0.175 / 0.839 / 0.016 / 18.33
+    floors(0.29, 0.13, 0.12, 4.4),  // vine: 0.342 / 0.181 / 0.167 / 2.83
+    floors(0.43, 0.70, 0.20, 15.2), // shrub: 0.483 / 0.753 / 0.248 / 11.83
 ];
 
 #[test]

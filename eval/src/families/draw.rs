@@ -152,6 +152,28 @@ pub fn value_noise(seed: u64, t: f64) -> f64 {
     at(i) + (at(i + 1.0) - at(i)) * s
 }
 
+/// Smooth 2-D value noise in about [−1, 1] at (x, y) (lattice spacing 1), from `seed`.
+pub fn value_noise_2d(seed: u64, x: f64, y: f64) -> f64 {
+    let (ix, iy) = (x.floor(), y.floor());
+    let (fx, fy) = (x - ix, y - iy);
+    let at = |i: f64, j: f64| {
+        let key =
+            (i as i64 as u64).wrapping_mul(0x9E37_79B9) ^ (j as i64 as u64).wrapping_mul(0x85EB_CA6B).rotate_left(29);
+        SplitMix64::stream(seed, key).next_f64() * 2.0 - 1.0
+    };
+    let (sx, sy) = (fx * fx * (3.0 - 2.0 * fx), fy * fy * (3.0 - 2.0 * fy));
+    let top = at(ix, iy) + (at(ix + 1.0, iy) - at(ix, iy)) * sx;
+    let bottom = at(ix, iy + 1.0) + (at(ix + 1.0, iy + 1.0) - at(ix, iy + 1.0)) * sx;
+    top + (bottom - top) * sy
+}
+
+/// A surface's texture at (x, y): 1 + blotches over `blotch_px` of amplitude `blotch` + grain
+/// over 2 px of amplitude `grain` (plaster, paint, a pot's clay).
+pub fn surface_texture(seed: u64, x: f64, y: f64, blotch_px: f64, blotch: f64, grain: f64) -> f64 {
+    1.0 + blotch * value_noise_2d(seed, x / blotch_px, y / blotch_px)
+        + grain * value_noise_2d(seed ^ 0xA5, x / 2.0, y / 2.0)
+}
+
 impl Canvas {
     /// A canvas filled with `colour`, all background.
     pub fn new(width: usize, height: usize, colour: Rgb) -> Canvas {

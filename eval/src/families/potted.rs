@@ -43,6 +43,7 @@ fn room(r: &mut SplitMix64, width: usize, height: usize) -> (Pot, Canvas) {
     let mut canvas = Canvas::new(width, height, [0.5; 3]);
     let table_y = pot.bottom - height as f64 * r.uniform(0.03, 0.07);
     draw_indoor(r, &mut canvas, pot.x, table_y);
+    pot.draw_soil(r, &mut canvas);
     (pot, canvas)
 }
 

@@ -3,7 +3,7 @@
 //! drawing the planned branches themselves.
 
 use super::Drawn;
-use super::draw::{Camera, Canvas, Label, Leaf, LeafShape, Stroke, value_noise};
+use super::draw::{Camera, Canvas, Label, Leaf, LeafShape, Stroke, surface_texture, value_noise};
 use super::growth::{Planned, arc_length, at_arc};
 use crate::rng::SplitMix64;
 use crate::scene::{Rgb, V2, hsv, linear, times};
@@ -82,7 +82,11 @@ pub fn draw_indoor(r: &mut SplitMix64, canvas: &mut Canvas, plant_x: f64, table_
     let (w, h) = (canvas.width as f64, canvas.height as f64);
     let wall = linear(hsv(r.uniform(20.0, 220.0), r.uniform(0.03, 0.18), r.uniform(0.62, 0.93)));
     let g = r.uniform(-0.15, 0.15);
-    canvas.fill_with(&|x, _| times(wall, 1.0 + g * (x / w - 0.5)));
+    let (seed, blotch, grain) = (r.next_u64(), r.uniform(0.0, 0.06), r.uniform(0.0, 0.04));
+    let blotch_px = h * r.uniform(0.05, 0.2);
+    canvas.fill_with(&|x, y| {
+        times(wall, (1.0 + g * (x / w - 0.5)) * surface_texture(seed, x, y, blotch_px, blotch, grain))
+    });
     let full = |canvas: &mut Canvas, x0: f64, x1: f64, colour: Rgb| {
         canvas.blend_rows(
             0,
@@ -170,6 +174,16 @@ impl Pot {
         }
     }
 
+    /// At random, the soil seen over the rim (the camera a little above the pot): a dark
+    /// ellipse at the rim's top, drawn before the plants so that the stems rise from it.
+    pub fn draw_soil(&self, r: &mut SplitMix64, canvas: &mut Canvas) {
+        if r.chance(0.6) {
+            let soil = linear(hsv(r.uniform(15.0, 35.0), r.uniform(0.3, 0.6), r.uniform(0.1, 0.25)));
+            let (rx, ry) = (self.rim_w / 2.0 * 0.96, self.rim_h * r.uniform(0.4, 1.0));
+            canvas.draw_blob(V2::new(self.x, self.top + 1.0), rx, ry, soil, 1.0, 1.0);
+        }
+    }
+
     /// Draws the pot (terracotta, dark plastic or grey) and a dark soil line at its mouth.
     pub fn draw(&self, r: &mut SplitMix64, canvas: &mut Canvas) {
         let colour = linear(match r.below(3) {
@@ -226,6 +240,27 @@ pub fn draw_outdoor(r: &mut SplitMix64, canvas: &mut Canvas, horizon: f64) {
         let c = V2::new(r.uniform(0.0, w), r.uniform(0.0, horizon * 0.7));
         let white = linear(hsv(0.0, 0.0, r.uniform(0.9, 1.0)));
         canvas.draw_blob(c, w * r.uniform(0.1, 0.3), h * r.uniform(0.03, 0.07), white, r.uniform(0.3, 0.7), h * 0.04);
+    }
+    // Grass blades in front, longer towards the camera.
+    let s = h / crate::scene::REFERENCE_HEIGHT_PX;
+    let blades = (w * (h - horizon) / (150.0 * s * s)) as usize;
+    for _ in 0..blades {
+        let y = r.uniform(horizon, h);
+        let depth = (y - horizon) / (h - horizon).max(1.0);
+        let foot = V2::new(r.uniform(0.0, w), y);
+        let tip = foot
+            .add(crate::scene::up_tilted(r.uniform(-30.0, 30.0)).scale(s * r.uniform(2.0, 6.0) * (0.5 + 2.0 * depth)));
+        let colour = times(grass, r.uniform(0.6, 1.4) * (1.0 - 0.3 * depth));
+        let width = s * r.uniform(0.8, 1.5) * (0.5 + depth);
+        let stroke = Stroke {
+            points: vec![foot, tip],
+            widths: vec![width, width * 0.3],
+            colours: vec![colour; 2],
+            shading: 0.0,
+            texture: 0.0,
+            seed: 0,
+        };
+        canvas.draw_stroke(&stroke, Label::Background);
     }
     // A far treeline on the horizon: dark green bumps.
     let tree_colour = linear(hsv(r.uniform(80.0, 140.0), r.uniform(0.2, 0.5), r.uniform(0.15, 0.35)));
