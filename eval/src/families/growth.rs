@@ -87,6 +87,15 @@ pub fn arc_length(points: &[V2]) -> f64 {
     points.windows(2).map(|w| w[1].sub(w[0]).len()).sum()
 }
 
+/// How long a child grows.
+#[derive(Debug, Clone, Copy)]
+pub enum ChildLength {
+    /// A share (uniform in the range) of the parent's length beyond the fork: trees, shrubs.
+    OfRemaining(f64, f64),
+    /// Pixels, uniform in the range, whatever the parent: a vine's shoots along its arms.
+    Pixels(f64, f64),
+}
+
 /// How children branch off a parent, per order.
 #[derive(Debug, Clone, Copy)]
 pub struct Branching {
@@ -96,8 +105,8 @@ pub struct Branching {
     pub per_100px: [f64; 3],
     /// Angle from the parent's direction, degrees.
     pub angle_deg: (f64, f64),
-    /// Child length / the parent's length beyond the fork.
-    pub length_ratio: (f64, f64),
+    /// Child length.
+    pub length: ChildLength,
     /// Child base width / the parent's width at the fork (≤ 0.8: the parent stays the thicker).
     pub width_ratio: (f64, f64),
     /// Where along the parent children may leave (fractions of its length).
@@ -141,7 +150,10 @@ pub fn grow_children(
         let this_side = if r.chance(b.upward) { up_side } else { side };
         let angle = r.uniform(b.angle_deg.0, b.angle_deg.1);
         let child_dir = dir.rotate(this_side * angle);
-        let child_len = (length - s) * r.uniform(b.length_ratio.0, b.length_ratio.1);
+        let child_len = match b.length {
+            ChildLength::OfRemaining(lo, hi) => (length - s) * r.uniform(lo, hi),
+            ChildLength::Pixels(lo, hi) => r.uniform(lo, hi),
+        };
         if child_len < b.min_length_px {
             continue;
         }

@@ -3,7 +3,7 @@
 
 use super::Drawn;
 use super::draw::{Camera, Canvas, Label, Stroke};
-use super::growth::{Bend, Branching, Planned, grow_children, grow_path};
+use super::growth::{Bend, Branching, ChildLength, Planned, grow_children, grow_path};
 use super::scenery::{bark, draw_outdoor, draw_plants, draw_pole, draw_wire};
 use crate::rng::SplitMix64;
 use crate::scene::{REFERENCE_HEIGHT_PX, Rgb, V2, hsv, linear, up_tilted};
@@ -38,7 +38,7 @@ fn crown(r: &mut SplitMix64, plants: &mut Vec<Planned>, s: f64, h: f64, droop: f
         max_order: if r.chance(0.6) { 3 } else { 2 },
         per_100px: [r.uniform(1.6, 2.6), r.uniform(1.4, 2.4), r.uniform(0.8, 1.6)],
         angle_deg: (25.0, 65.0),
-        length_ratio: (0.45, 0.9),
+        length: ChildLength::OfRemaining(0.45, 0.9),
         width_ratio: (0.35, 0.7),
         along: (0.25, 0.9),
         min_length_px: 0.05 * h,

@@ -3,7 +3,7 @@
 
 use super::Drawn;
 use super::draw::Canvas;
-use super::growth::{Bend, Branching, Planned, grow_children, grow_path};
+use super::growth::{Bend, Branching, ChildLength, Planned, grow_children, grow_path};
 use super::scenery::{Foliage, Pot, bark, cast_shadow, draw_indoor, finish};
 use crate::rng::SplitMix64;
 use crate::scene::{REFERENCE_HEIGHT_PX, up_tilted};
@@ -62,7 +62,7 @@ pub(super) fn draw_potted(r: &mut SplitMix64, width: usize, height: usize) -> Dr
         max_order: if r.chance(0.3) { 2 } else { 1 },
         per_100px: [r.uniform(0.8, 2.0), 0.5, 0.0],
         angle_deg: (25.0, 70.0),
-        length_ratio: (0.35, 0.75),
+        length: ChildLength::OfRemaining(0.35, 0.75),
         width_ratio: (0.4, 0.8),
         along: (0.15, 0.85),
         min_length_px: 0.1 * h,
@@ -106,7 +106,7 @@ pub(super) fn draw_shrub(r: &mut SplitMix64, width: usize, height: usize) -> Dra
         max_order: if r.chance(0.5) { 3 } else { 2 },
         per_100px: [r.uniform(1.0, 2.0), r.uniform(0.6, 1.4), 0.6],
         angle_deg: (20.0, 55.0),
-        length_ratio: (0.35, 0.8),
+        length: ChildLength::OfRemaining(0.35, 0.8),
         width_ratio: (0.45, 0.75),
         along: (0.2, 0.85),
         min_length_px: 0.05 * h,

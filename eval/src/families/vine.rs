@@ -4,7 +4,7 @@
 
 use super::Drawn;
 use super::draw::Canvas;
-use super::growth::{Bend, Branching, Planned, grow_children};
+use super::growth::{Bend, Branching, ChildLength, Planned, grow_children};
 use super::scenery::{Foliage, bark, draw_bricks, draw_indoor, draw_outdoor, draw_pole, draw_wire, finish};
 use crate::rng::SplitMix64;
 use crate::scene::{REFERENCE_HEIGHT_PX, V2, hsv, linear};
@@ -141,9 +141,9 @@ pub(super) fn draw_vine(r: &mut SplitMix64, width: usize, height: usize) -> Draw
     // Short upright shoots from the arms (and from the trunk's arm part).
     let shoots = Branching {
         max_order: 2,
-        per_100px: [r.uniform(0.4, 1.0), r.uniform(0.8, 1.6), 0.0],
+        per_100px: [r.uniform(0.4, 1.0), r.uniform(1.5, 3.0), 0.0],
         angle_deg: (55.0, 95.0),
-        length_ratio: (0.15, 0.35),
+        length: ChildLength::Pixels(0.06 * h, 0.15 * h),
         width_ratio: (0.3, 0.55),
         along: (0.3, 0.95),
         min_length_px: 0.05 * h,
@@ -157,7 +157,7 @@ pub(super) fn draw_vine(r: &mut SplitMix64, width: usize, height: usize) -> Draw
         });
     }
     let foliage = |r: &mut SplitMix64| Foliage {
-        per_100px: r.uniform(1.0, 4.0),
+        per_100px: r.uniform(3.0, 6.0),
         from_order: 2,
         length: (0.03, 0.07),
         aspect: (0.7, 0.9),
