@@ -35,20 +35,20 @@ const fn floors(length_recall: f64, length_precision: f64, branch_recall: f64, m
 /// `model=skeleton`, `default` preset, per family in [`Family::ALL`] order.
 const SKELETON_FLOORS: [Floors; 5] = [
     floors(0.71, 0.42, 0.70, 17.8), // potted: measured 0.764 / 0.475 / 0.750 / 14.00
-    floors(0.81, 0.81, 0.60, 2.4),  // orchard-sky: 0.865 / 0.857 / 0.654 / 1.17
-    floors(0.54, 0.51, 0.40, 10.8), // orchard-row: 0.590 / 0.557 / 0.447 / 8.17
+    floors(0.81, 0.81, 0.60, 3.0),  // orchard-sky: 0.865 / 0.858 / 0.654 / 1.67
+    floors(0.54, 0.51, 0.41, 12.0), // orchard-row: 0.593 / 0.555 / 0.455 / 9.17
     floors(0.86, 0.11, 0.51, 80.0), // vine: 0.914 / 0.156 / 0.556 / 65.83 (the bricks' mortar)
-    floors(0.94, 0.59, 0.63, 18.0), // shrub: 0.988 / 0.645 / 0.676 / 14.17
+    floors(0.94, 0.59, 0.62, 17.0), // shrub: 0.988 / 0.645 / 0.667 / 13.33
 ];
 
 /// `model=lines`, `default` preset (on the trees it finds under a quarter of the length, so the
 /// floors there guard little more than its precision).
 const LINE_FLOORS: [Floors; 5] = [
     floors(0.07, 0.50, 0.07, 3.6),  // potted: 0.124 / 0.549 / 0.125 / 2.17
-    floors(0.19, 0.95, 0.05, 26.0), // orchard-sky: 0.236 / 0.997 / 0.101 / 20.83
-    floors(0.12, 0.79, 0.00, 23.0), // orchard-row: 0.175 / 0.839 / 0.016 / 18.33
-    floors(0.23, 0.10, 0.08, 3.6),  // vine: 0.284 / 0.150 / 0.130 / 2.17
-    floors(0.43, 0.70, 0.20, 15.2), // shrub: 0.483 / 0.753 / 0.248 / 11.83
+    floors(0.19, 0.95, 0.05, 25.8), // orchard-sky: 0.240 / 0.997 / 0.101 / 20.67
+    floors(0.14, 0.85, 0.00, 23.2), // orchard-row: 0.188 / 0.898 / 0.024 / 18.50
+    floors(0.23, 0.10, 0.08, 3.6),  // vine: 0.284 / 0.151 / 0.130 / 2.17
+    floors(0.43, 0.70, 0.20, 15.0), // shrub: 0.481 / 0.750 / 0.248 / 11.67
 ];
 
 #[test]

@@ -22,9 +22,18 @@ pub fn leaf_green(r: &mut SplitMix64, hue: f64, v: f64) -> Rgb {
     linear(hsv(hue + r.uniform(-10.0, 10.0), r.uniform(0.45, 0.8), (v * r.uniform(0.8, 1.2)).min(0.8)))
 }
 
-/// Draws every planned branch, parents first, each labelled with its index.
+/// Share of the side branches that grow behind their parent (drawn before every other branch).
+pub const BEHIND_SHARE: f64 = 0.25;
+
+/// Draws every planned branch, each labelled with its index: first [`BEHIND_SHARE`] of the side
+/// branches (chosen by `seed`), which their parents then cover where they cross, then the others,
+/// parents before children.
 pub fn draw_plants(canvas: &mut Canvas, plants: &[Planned], texture: f64, seed: u64) {
-    for (k, p) in plants.iter().enumerate() {
+    let behind =
+        |k: usize| plants[k].parent.is_some() && SplitMix64::stream(seed ^ 0xB0, k as u64).chance(BEHIND_SHARE);
+    let order = (0..plants.len()).filter(|&k| behind(k)).chain((0..plants.len()).filter(|&k| !behind(k)));
+    for k in order {
+        let p = &plants[k];
         let stroke = Stroke {
             points: p.points.clone(),
             widths: p.widths.clone(),
