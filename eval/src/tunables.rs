@@ -41,6 +41,17 @@ pub fn split(items: &[&str]) -> (String, Vec<(String, String)>) {
     (api.join(";"), tunables)
 }
 
+/// Options from `items` (`KEY=VALUE`, `;`-separated): the API overrides parsed by
+/// [`options_from_overrides`](crate::options_from_overrides), then the tunables applied.
+pub fn options_with_tunables(items: &[&str]) -> Result<Options, String> {
+    let (api, tuned) = split(items);
+    let mut options = crate::options_from_overrides([api.as_str()])?;
+    for (key, value) in &tuned {
+        apply(&mut options, key, value)?;
+    }
+    Ok(options)
+}
+
 /// Sets the tunable `key` of `options` to `value`.
 pub fn apply(options: &mut Options, key: &str, value: &str) -> Result<(), String> {
     let bad = || format!("`{key}={value}`: not a number");

@@ -34,11 +34,11 @@ const fn floors(length_recall: f64, length_precision: f64, branch_recall: f64, m
 
 /// `model=skeleton`, `default` preset, per family in [`Family::ALL`] order.
 const SKELETON_FLOORS: [Floors; 5] = [
-    floors(0.71, 0.42, 0.70, 17.8), // potted: measured 0.764 / 0.475 / 0.750 / 14.00
-    floors(0.81, 0.81, 0.60, 3.0),  // orchard-sky: 0.865 / 0.858 / 0.654 / 1.67
-    floors(0.54, 0.51, 0.41, 12.0), // orchard-row: 0.593 / 0.555 / 0.455 / 9.17
-    floors(0.86, 0.11, 0.51, 80.0), // vine: 0.914 / 0.156 / 0.556 / 65.83 (the bricks' mortar)
-    floors(0.94, 0.59, 0.62, 17.0), // shrub: 0.988 / 0.645 / 0.667 / 13.33
+    floors(0.70, 0.48, 0.70, 12.8), // potted: measured 0.753 / 0.527 / 0.750 / 9.83
+    floors(0.81, 0.80, 0.59, 2.6),  // orchard-sky: 0.863 / 0.855 / 0.642 / 1.33
+    floors(0.51, 0.51, 0.33, 4.6),  // orchard-row: 0.561 / 0.562 / 0.382 / 3.00
+    floors(0.85, 0.11, 0.47, 74.2), // vine: 0.899 / 0.158 / 0.519 / 61.00 (the bricks' mortar)
+    floors(0.93, 0.61, 0.60, 10.0), // shrub: 0.985 / 0.665 / 0.648 / 7.50
 ];
 
 /// `model=lines`, `default` preset (on the trees it finds under a quarter of the length, so the

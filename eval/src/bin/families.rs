@@ -4,7 +4,8 @@
 //!
 //! `cargo run --profile test -p plantbranch-eval --bin families -- [--scenes 12] [--seed 2013]
 //! [--tuning-seed 1 | --no-gap] [--family NAME …] [--sheets DIR] [--write DIR] ["KEY=VALUE;…" …]`
-//! (positional arguments replace the four rows lines/skeleton × default/paper)
+//! (positional arguments replace the four rows lines/skeleton × default/paper; `skeleton.GROUP.FIELD`
+//! keys set the skeleton model's tunables, `plantbranch_eval::tunables`)
 //!
 //! Metric definitions: the `plantbranch_eval` crate docs and `families` module docs.
 
@@ -19,7 +20,8 @@ use plantbranch_eval::families::{
     FAMILY_SIZE, FAMILY_TABLE_HEADER, Family, FamilyResults, FamilyScene, GAP_TABLE_HEADER, evaluate_families,
     family_specs, markdown_family_row, markdown_gap_row,
 };
-use plantbranch_eval::{LIGHT_LEVELS, REPORTING_SEEDS, TUNING_SEEDS, options_from_overrides};
+use plantbranch_eval::tunables::options_with_tunables;
+use plantbranch_eval::{LIGHT_LEVELS, REPORTING_SEEDS, TUNING_SEEDS};
 
 /// Score the models and presets on the scene families.
 #[derive(Debug, Parser)]
@@ -162,7 +164,7 @@ fn try_main() -> Result<(), String> {
     } else {
         args.variants
             .iter()
-            .map(|v| options_from_overrides([v.as_str()]).map(|o| (format!("`{v}`"), o)))
+            .map(|v| options_with_tunables(&[v.as_str()]).map(|o| (format!("`{v}`"), o)))
             .collect::<Result<_, _>>()?
     };
     let options: Vec<Options> = rows.iter().map(|(_, o)| o.clone()).collect();

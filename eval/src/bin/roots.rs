@@ -14,9 +14,9 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::Parser;
+use plantbranch_eval::found_polylines;
 use plantbranch_eval::roots::{self, PhotoScore, Split, markdown_photo_rows, summarize};
 use plantbranch_eval::tunables;
-use plantbranch_eval::{found_polylines, options_from_overrides};
 use rayon::prelude::*;
 
 /// Score branch finding on real root photos against their RSML tracings.
@@ -74,12 +74,7 @@ fn run() -> Result<(), String> {
         .iter()
         .map(|v| {
             let items: Vec<&str> = args.set.iter().map(String::as_str).chain([v.as_str()]).collect();
-            let (api, tuned) = tunables::split(&items);
-            let mut o = options_from_overrides([api.as_str()])?;
-            for (key, value) in &tuned {
-                tunables::apply(&mut o, key, value)?;
-            }
-            Ok(o)
+            tunables::options_with_tunables(&items)
         })
         .collect::<Result<Vec<_>, String>>()?;
 
