@@ -397,3 +397,57 @@ pub fn markdown_gap_row(family: &str, label: &str, tuning: &Summary, reporting: 
         tuning.mean_detection_pct - reporting.mean_detection_pct,
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use draw::{Leaf, LeafShape};
+
+    fn straight(from: V2, to: V2, width: f64, parent: Option<usize>, hidden_base_px: f64) -> Planned {
+        let n = 40;
+        let points: Vec<V2> = (0..=n).map(|k| from.add(to.sub(from).scale(k as f64 / n as f64))).collect();
+        Planned {
+            widths: vec![width; points.len()],
+            colours: vec![[0.1; 3]; points.len()],
+            points,
+            order: u32::from(parent.is_some()),
+            parent,
+            hidden_base_px,
+        }
+    }
+
+    #[test]
+    fn the_truth_reads_what_is_visible_and_starts_outside_the_parent() {
+        let mut canvas = Canvas::new(200, 200, [0.8; 3]);
+        let plants = vec![
+            straight(V2::new(100.0, 190.0), V2::new(100.0, 20.0), 8.0, None, 0.0),
+            // A side branch from the stem's centreline, leaving its outline 4 px out.
+            straight(V2::new(100.0, 120.0), V2::new(180.0, 120.0), 4.0, Some(0), 4.0),
+            // Half outside the photo.
+            straight(V2::new(100.0, 60.0), V2::new(300.0, 60.0), 4.0, Some(0), 4.0),
+        ];
+        scenery::draw_plants(&mut canvas, &plants, 0.0, 1);
+        // A leaf over the side branch from x = 140 to x = 180.
+        canvas.draw_leaf(&Leaf {
+            base: V2::new(140.0, 120.0),
+            dir: V2::new(1.0, 0.0),
+            length: 45.0,
+            width: 30.0,
+            shape: LeafShape::Round,
+            colour: [0.1, 0.4, 0.1],
+            midrib: 1.0,
+            seed: 3,
+        });
+        let truth = true_branches(&plants, &canvas);
+        assert!((truth[0].visible_fraction - 1.0).abs() < 0.02, "{}", truth[0].visible_fraction);
+        assert!(truth[0].scored);
+        assert!(truth[1].polyline[0][0] >= 104.0 - 1e-9, "starts at the stem's outline: {:?}", truth[1].polyline[0]);
+        // 36 of 76 px visible (x = 104…140), the rest under the leaf.
+        assert!((truth[1].visible_fraction - 36.0 / 76.0).abs() < 0.05, "{}", truth[1].visible_fraction);
+        assert!(!truth[1].scored, "under half visible");
+        // Inside the photo up to x = 199: 95 of 196 px.
+        assert!((truth[2].visible_fraction - 95.0 / 196.0).abs() < 0.03, "{}", truth[2].visible_fraction);
+        assert!(truth[2].polyline.iter().all(|p| p[0] <= 199.0));
+        assert_eq!((truth[1].order, truth[1].parent), (1, Some(0)));
+    }
+}
