@@ -1,5 +1,5 @@
 //! Scene families: seeded synthetic photos of five kinds of plant, each with exact ground truth
-//! per branch, drawn with one toolkit ([`draw`]) and grown with one model ([`growth`]).
+//! per branch, drawn with one toolkit (`draw.rs`) and grown with one model (`growth.rs`).
 //!
 //! - [`Family::Potted`]: a potted plant indoors (the kind [`scene`](crate::scene) draws), drawn
 //!   more variously: a slightly curved stem, straight to gently bent side branches, leaves of four
@@ -14,7 +14,7 @@
 //!   three orders, drooping tips, leaves.
 //!
 //! Every scene is photographed at [`LIGHT_LEVELS`](crate::LIGHT_LEVELS) by a
-//! [`Camera`](draw::Camera) of its own (white balance, gradient, vignette, defocus, noise, JPEG).
+//! camera of its own (`draw::Camera`: white balance, gradient, vignette, defocus, noise, JPEG).
 //! Lengths are relative to the image height `H`; widths are given at 512 px height and scaled.
 //!
 //! # Ground truth
