@@ -34,12 +34,16 @@ const fn floors(length_recall: f64, length_precision: f64, branch_recall: f64, m
 
 /// `model=skeleton`, `default` preset, per family in [`Family::ALL`] order.
 const SKELETON_FLOORS: [Floors; 5] = [
-    floors(0.70, 0.48, 0.70, 12.8), // potted: measured 0.753 / 0.527 / 0.750 / 9.83
-    floors(0.81, 0.80, 0.59, 2.6),  // orchard-sky: 0.863 / 0.855 / 0.642 / 1.33
-    floors(0.51, 0.51, 0.33, 4.6),  // orchard-row: 0.561 / 0.562 / 0.382 / 3.00
-    floors(0.85, 0.11, 0.47, 74.2), // vine: 0.899 / 0.158 / 0.519 / 61.00 (the bricks' mortar)
-    floors(0.93, 0.61, 0.60, 10.0), // shrub: 0.985 / 0.665 / 0.648 / 7.50
+    floors(0.61, 0.70, 0.57, 6.6), // potted: measured 0.662 / 0.759 / 0.625 / 4.67
+    floors(0.79, 0.95, 0.57, 6.8), // orchard-sky: 0.845 / 1.000 / 0.623 / 4.83
+    floors(0.47, 0.61, 0.31, 6.4), // orchard-row: 0.521 / 0.667 / 0.366 / 4.50
+    floors(0.50, 0.72, 0.33, 5.4), // vine: 0.557 / 0.776 / 0.389 / 3.67
+    floors(0.87, 0.87, 0.56, 3.2), // shrub: 0.928 / 0.921 / 0.619 / 1.83
 ];
+// Before the step-edge rule of the skeleton's evidence (1aee7ee) they were measured at
+// potted 0.753 / 0.527 / 0.750 / 9.83, orchard-sky 0.863 / 0.855 / 0.642 / 1.33, orchard-row
+// 0.561 / 0.562 / 0.382 / 3.00, vine 0.899 / 0.158 / 0.519 / 61.00 (the bricks' mortar), shrub
+// 0.985 / 0.665 / 0.648 / 7.50: the rule trades recall for precision.
 
 /// `model=lines`, `default` preset (on the trees it finds under a quarter of the length, so the
 /// floors there guard little more than its precision).
