@@ -8,7 +8,7 @@ use image::imageops::{self, FilterType};
 use image::{ImageFormat, RgbImage};
 use plantbranch::pipeline::decode::{DecodeLimits, decode_image, decode_image_scaled, required_long_side_px};
 use plantbranch::pipeline::resize::{downscale_area, fit_within};
-use plantbranch::pipeline::{Control, Options, OverlayMode, analyze, analyze_decoded};
+use plantbranch::pipeline::{Control, Model, Options, OverlayMode, Preset, analyze, analyze_decoded};
 
 #[path = "common/exif.rs"]
 mod exif;
@@ -77,7 +77,7 @@ fn scaled_decode_then_area_downscale_matches_the_full_decode_within_a_grey_level
 #[test]
 fn the_default_analysis_is_the_same_from_a_scaled_decode() {
     let bytes = large_jpeg();
-    let mut options = Options::default_preset();
+    let mut options = Options::preset_for(Preset::Default, Model::Lines);
     options.max_side_px = 512;
     options.overlay_mode = OverlayMode::None;
     let side = required_long_side_px(&options);
@@ -108,7 +108,7 @@ fn the_service_path_from_a_scaled_decode_reports_the_uploads_frame() {
     // What `POST /v1/analyze` and `plantbranch analyze` do: decode at the scale the options allow,
     // then analyse in the upload's frame.
     let bytes = large_jpeg();
-    let mut options = Options::default_preset();
+    let mut options = Options::preset_for(Preset::Default, Model::Lines);
     options.overlay.max_side_px = 400;
     let full = decode_image(&bytes, &LIMITS).unwrap();
     let scaled = decode_image_scaled(&bytes, &LIMITS, required_long_side_px(&options)).unwrap();

@@ -11,7 +11,7 @@ use plantbranch::pipeline::components::remove_small_components;
 use plantbranch::pipeline::definitions::GrayF32;
 use plantbranch::pipeline::gray::rgb_to_gray;
 use plantbranch::pipeline::threshold::{binarize, otsu_level};
-use plantbranch::pipeline::{Options, analyze};
+use plantbranch::pipeline::{Model, Options, Preset, analyze};
 use serde_json::Value;
 
 const STEMS: [&str; 3] = ["original_image", "original_img", "setaria_small_plant_rgb"];
@@ -101,7 +101,7 @@ fn end_points_match(found: &[plantbranch::pipeline::branches::Branch], want: &[B
 fn separated_bars_give_one_branch_each_with_end_points_within_3px() {
     let bars = [((40.0, 30.0), (40.0, 230.0)), ((110.0, 40.0), (260.0, 120.0)), ((120.0, 220.0), (270.0, 220.0))];
     let photo = bars_image(300, 260, &bars, 1.0);
-    for options in [Options::paper(), Options::default_preset()] {
+    for options in [Options::paper(), Options::preset_for(Preset::Default, Model::Lines)] {
         let analysis = analyze(&photo, &options).unwrap();
         assert_eq!(analysis.branches.len(), bars.len(), "{:?}: {:#?}", options.preset, analysis.branches);
         end_points_match(&analysis.branches, &bars, 3.0);
@@ -112,7 +112,8 @@ fn separated_bars_give_one_branch_each_with_end_points_within_3px() {
 fn blank_image_has_no_branches_for_either_preset() {
     for value in [0u8, 128, 255] {
         let photo = RgbImage::from_pixel(120, 90, Rgb([value, value, value]));
-        for options in [Options::paper(), Options::default_preset()] {
+        for options in [Options::paper(), Options::preset_for(Preset::Default, Model::Lines), Options::default_preset()]
+        {
             let analysis = analyze(&photo, &options).unwrap();
             assert!(analysis.branches.is_empty(), "{value}: {:?}", analysis.branches);
             let overlay = analysis.overlay.unwrap();
@@ -125,7 +126,7 @@ fn blank_image_has_no_branches_for_either_preset() {
 fn downscaled_analysis_reports_photo_coordinates() {
     let bars = [((100.0, 60.0), (100.0, 700.0)), ((300.0, 100.0), (700.0, 500.0))];
     let photo = bars_image(800, 760, &bars, 4.0);
-    let mut options = Options::default_preset();
+    let mut options = Options::preset_for(Preset::Default, Model::Lines);
     options.max_side_px = 400;
     let analysis = analyze(&photo, &options).unwrap();
     assert_eq!((analysis.width, analysis.height), (800, 760));

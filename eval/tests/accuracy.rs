@@ -6,7 +6,7 @@
 //! the detector improves, never above the measured value.
 
 use plantbranch::pipeline::definitions::Point;
-use plantbranch::pipeline::{Options, Preset};
+use plantbranch::pipeline::{Model, Options, Preset};
 use plantbranch_eval::scene::{BranchKind, Scene, SizeSet, TrueBranch, scene_specs};
 use plantbranch_eval::score::{
     ImageScore, Segment, TOLERANCE, detection_percentage, illumination_stability, match_segments, summarize,
@@ -41,7 +41,8 @@ const DEFAULT_FLOORS: Floors = Floors {
 #[test]
 fn default_preset_stays_above_its_floors() {
     let specs = scene_specs(SCENES, SEED, SizeSet::Small);
-    let evaluation = evaluate(&specs, &[Options::paper(), Options::default_preset()], &LIGHT_LEVELS);
+    let evaluation =
+        evaluate(&specs, &[Options::paper(), Options::preset_for(Preset::Default, Model::Lines)], &LIGHT_LEVELS);
     println!("{}", markdown_table(&evaluation.reports));
     println!("{}", markdown_table_by_light(&evaluation.reports));
     for r in &evaluation.reports {

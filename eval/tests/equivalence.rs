@@ -4,7 +4,7 @@
 
 use plantbranch::pipeline::definitions::Point;
 use plantbranch::pipeline::resize::downscale_area;
-use plantbranch::pipeline::{Options, analyze};
+use plantbranch::pipeline::{Model, Options, Preset, analyze};
 use plantbranch_eval::scene::{Scene, SizeSet, scene_specs};
 
 #[test]
@@ -15,7 +15,7 @@ fn a_12_mp_scene_and_its_384x512_copy_give_the_same_branches() {
         .expect("the set has a 12 MP scene");
     let photo = Scene::generate(&spec).photographs(&[1.0]).remove(0).image;
     let small = downscale_area(&photo, 384, 512);
-    let options = Options::default_preset();
+    let options = Options::preset_for(Preset::Default, Model::Lines);
     let (big, little) = (analyze(&photo, &options).unwrap(), analyze(&small, &options).unwrap());
     assert!(big.branches.len() >= 2, "a plant is found: {:?}", big.branches);
     assert_eq!(big.branches.len(), little.branches.len(), "{:?}\nvs\n{:?}", big.branches, little.branches);

@@ -207,15 +207,25 @@ impl Options {
 
     /// The values of `preset` for `model`: the `default` preset's skeleton model filters at
     /// σ = 1, 2, 4 px (a trunk many times a twig's width must respond across its whole width, or
-    /// its centreline splits into its two edges and its width reads as an edge's); everything else
-    /// is the preset's.
+    /// its centreline splits into its two edges and its width reads as an edge's), its line model
+    /// at σ = 2 px; everything else is the preset's.
     pub fn preset_for(preset: Preset, model: Model) -> Options {
-        let mut options = Options::preset(preset);
+        let mut options = match preset {
+            Preset::Paper => Options::paper(),
+            Preset::Default => Options::default_lines(),
+        };
         options.model = model;
         if (preset, model) == (Preset::Default, Model::Skeleton) {
             options.frangi.sigmas = vec![1.0, 2.0, 4.0];
         }
         options
+    }
+
+    /// Preset `default`: the skeleton model ([`Options::preset_for`]); README, accuracy section:
+    /// over the five scene families and the real roots it finds 2–4× the branch length of the
+    /// line model at a third of its count error.
+    pub fn default_preset() -> Options {
+        Options::preset_for(Preset::Default, Model::Skeleton)
     }
 
     /// Preset `paper`: the published method (DESIGN.md §5.1).
@@ -253,10 +263,11 @@ impl Options {
         }
     }
 
-    /// Preset `default`: scale-normalised Frangi with zero-sum kernels and an automatic structure
-    /// constant on a copy at [`ANALYSIS_SIDE_PX`], progressive Hough, and branches kept only when
-    /// they cover their line, look plant-coloured and grow from the stem's tree (DESIGN.md §5.3).
-    pub fn default_preset() -> Options {
+    /// Preset `default` with the line model: scale-normalised Frangi with zero-sum kernels and an
+    /// automatic structure constant on a copy at [`ANALYSIS_SIDE_PX`], progressive Hough, and
+    /// branches kept only when they cover their line, look plant-coloured and grow from the
+    /// stem's tree (DESIGN.md §5.3).
+    fn default_lines() -> Options {
         let paper = Options::paper();
         Options {
             preset: Preset::Default,

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, ValueEnum};
-use plantbranch::pipeline::Options;
+use plantbranch::pipeline::{Model, Options, Preset};
 use plantbranch_eval::scene::{Photo, Scene, SizeSet, scene_specs};
 use plantbranch_eval::{
     LIGHT_LEVELS, evaluate_with, markdown_table, markdown_table_by_light, markdown_table_by_size,
@@ -69,8 +69,8 @@ fn main() -> ExitCode {
     let args = Args::parse();
     let presets = match args.preset {
         Which::Paper => vec![Options::paper()],
-        Which::Default => vec![Options::default_preset()],
-        Which::Both => vec![Options::paper(), Options::default_preset()],
+        Which::Default => vec![Options::preset_for(Preset::Default, Model::Lines)],
+        Which::Both => vec![Options::paper(), Options::preset_for(Preset::Default, Model::Lines)],
     };
     let presets = if args.variants.is_empty() {
         presets
