@@ -57,8 +57,9 @@ spec:
           # The service plans its memory from this limit (read from the cgroup; README, Deployment):
           # 96 MiB reserve + 256 connections x 408 KiB + 6 admitted bodies x 2 x 20 MiB = 438 MiB, the
           # rest a pixel budget of 144 MP at 8 B a pixel (three default 40 MP analyses at once, or one
-          # paper analysis of 40 MP), whatever PLANTBRANCH_WORKERS says. The request is the usual load:
-          # the reserve, the connections, two bodies and two 12 MP photos decoding (~470 MiB).
+          # paper analysis of 40 MP beside a default one), whatever PLANTBRANCH_WORKERS says. The
+          # request is the usual load: the reserve, the connections, two bodies and two 12 MP photos
+          # decoding (~470 MiB).
           resources:
             requests:
               cpu: "2"

@@ -11,6 +11,8 @@ use std::time::Duration;
 
 use clap::{Args, ValueEnum};
 
+use crate::pipeline::Model;
+
 /// Flags of `plantbranch serve` (also the binary's default with no subcommand).
 #[derive(Debug, Clone, Args)]
 pub struct ServeArgs {
@@ -227,9 +229,20 @@ pub const BODY_COPIES: u64 = 2;
 /// downscaled copies (measured: README, Deployment). 16-bit images count their pixels twice.
 pub const BYTES_PER_BUDGET_PIXEL: u64 = 8;
 
-/// An analysis at full resolution (`max_side_px = 0`, or an upload already within it) holds about
-/// 11.5 MB a megapixel beside its decode: its pixels count this many times.
-pub const FULL_RESOLUTION_WEIGHT: u64 = 3;
+/// How many times its pixels an analysis at full resolution (`max_side_px = 0`, or an upload already
+/// within it) counts, by model: the peak of one is (measured, `plantbranch analyze --preset paper`
+/// on 40 MP under `/usr/bin/time -v`) 464 MB for a PNG and 557 MB for a progressive JPEG with the
+/// line model — 11.6 and 13.9 MB a megapixel, under 2 × 8 — and 913 MB (22.8 MB a megapixel,
+/// under 3 × 8) with the skeleton model, whose graph and width maps are full size too.
+pub fn full_resolution_weight(model: Model) -> u64 {
+    match model {
+        Model::Lines => 2,
+        Model::Skeleton => 3,
+    }
+}
+
+/// The heaviest [`full_resolution_weight`]: what the largest upload allowed may weigh.
+pub const MAX_FULL_RESOLUTION_WEIGHT: u64 = 3;
 
 /// The bounds derived from the memory the process may use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -476,6 +489,28 @@ mod tests {
         let args = Probe::parse_from(["plantbranch", "--memory-bytes", "1000000", "--pixel-budget", "5"]);
         let c = Config::from(args.serve);
         assert_eq!(c.memory, MemoryConfig { memory_bytes: Some(1_000_000), pixel_budget: Some(5) });
+    }
+
+    #[test]
+    fn a_full_resolution_analysis_weighs_by_its_model() {
+        use crate::http::state::analysis_weight_px;
+        use crate::pipeline::decode::ImageHeader;
+        use crate::pipeline::{Options, Preset};
+        let header = ImageHeader { format: image::ImageFormat::Png, width: 8000, height: 5000, sixteen_bit: false };
+        let weight = |preset, model| analysis_weight_px(&header, &Options::preset_for(preset, model));
+        assert_eq!(weight(Preset::Default, Model::Lines), 40_000_000);
+        assert_eq!(weight(Preset::Default, Model::Skeleton), 40_000_000);
+        assert_eq!(weight(Preset::Paper, Model::Lines), 80_000_000);
+        assert_eq!(weight(Preset::Paper, Model::Skeleton), 120_000_000);
+        let heaviest = [Model::Lines, Model::Skeleton].map(full_resolution_weight).into_iter().max();
+        assert_eq!(heaviest, Some(MAX_FULL_RESOLUTION_WEIGHT));
+        // The manifests' budget (1536 MiB) holds a `paper` line analysis of 40 MP beside a `default` one.
+        let mut config = Config::default();
+        config.memory.memory_bytes = Some(1536 * MIB);
+        config.pool.workers = 2;
+        config.pool.queue = 4;
+        let plan = MemoryPlan::derive(&config);
+        assert!(plan.pixel_budget >= 80_000_000 + 40_000_000, "{plan:?}");
     }
 
     #[test]

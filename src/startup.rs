@@ -114,7 +114,7 @@ pub async fn run(
             "the memory affords fewer admitted bodies than workers + queue: admission is capped"
         );
     }
-    let largest = config.limits.max_pixels.saturating_mul(crate::config::FULL_RESOLUTION_WEIGHT);
+    let largest = config.limits.max_pixels.saturating_mul(crate::config::MAX_FULL_RESOLUTION_WEIGHT);
     if plan.pixel_budget < largest {
         tracing::warn!(
             pixel_budget = plan.pixel_budget,

@@ -15,7 +15,7 @@ use std::time::Duration;
 
 use tokio::sync::{OwnedSemaphorePermit, Semaphore, oneshot};
 
-use crate::config::{Config, FULL_RESOLUTION_WEIGHT, MemoryPlan};
+use crate::config::{Config, MemoryPlan, full_resolution_weight};
 use crate::pipeline::Options;
 use crate::pipeline::decode::ImageHeader;
 use crate::telemetry::Metrics;
@@ -257,13 +257,15 @@ impl Admission {
 }
 
 /// The weight, in budget pixels, of an analysis of the upload `header` describes with `options`: its
-/// pixels (twice for 16-bit samples, whose decoder buffer is twice the size), [`FULL_RESOLUTION_WEIGHT`]
-/// times when the analysis runs on the upload itself rather than a downscaled copy.
+/// pixels (twice for 16-bit samples, whose decoder buffer is twice the size), [`full_resolution_weight`]
+/// times (by the model) when the analysis runs on the upload itself rather than a downscaled copy.
+/// A JPEG decoded at reduced DCT scale still counts its full pixels: a progressive one's decoder
+/// holds every coefficient at full size (2 bytes a sample) whatever the output scale.
 pub fn analysis_weight_px(header: &ImageHeader, options: &Options) -> u64 {
     let pixels = header.pixels() * if header.sixteen_bit { 2 } else { 1 };
     let long_side = header.width.max(header.height);
     let full_resolution = options.max_side_px == 0 || long_side <= options.max_side_px;
-    if full_resolution { pixels * FULL_RESOLUTION_WEIGHT } else { pixels }
+    if full_resolution { pixels * full_resolution_weight(options.model) } else { pixels }
 }
 
 /// Budget pixels are counted in units of this many pixels (tokio's semaphore takes at most

@@ -93,7 +93,7 @@ struct Answer {
             body = Problem, content_type = "application/problem+json",
             example = json!({"type": "https://plantbranch.dev/problems/image-too-large", "title": "Image too large", "status": 422,
                              "detail": "the image is too large: 100000×100000 pixels exceeds the limit of 40000000 pixels"})),
-        (status = 503, description = "Every analysis slot is taken, and none freed within the admission wait (`--admission-wait-ms`); retry later",
+        (status = 503, description = "Every analysis slot is taken, and none freed within the admission wait (`--admission-wait-ms`), or the analyses in flight hold the pixel budget (`--pixel-budget`) and not enough of it freed within the timeout (`--timeout-ms`); retry later",
             headers(("Retry-After" = u64, description = "Seconds to wait")),
             body = Problem, content_type = "application/problem+json"),
         (status = 504, description = "The analysis outlived the timeout", body = Problem, content_type = "application/problem+json"),
