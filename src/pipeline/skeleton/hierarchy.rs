@@ -152,11 +152,23 @@ impl Walker<'_> {
     /// of their own.
     fn pair_crossings(&self, path: &[[u32; 2]], sides: Vec<Side>) -> Vec<Seed> {
         let o = self.options;
+        // Length along `path` up to each pixel, so that the distance between two sides is O(1);
+        // sides come in path order, so each is compared only with those within the longest reach
+        // after it (a grid of ridges meets thousands of sides along one walk).
+        let mut along_path = vec![0.0; path.len()];
+        for k in 1..path.len() {
+            along_path[k] = along_path[k - 1] + path_length(&path[k - 1..=k]);
+        }
+        let widest = sides.iter().map(|s| s.width).fold(0.0, f64::max);
+        let longest_reach = (o.crossing_widths * widest).max(o.tangent_px as f64);
         let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
         for (i, a) in sides.iter().enumerate() {
             for (j, b) in sides.iter().enumerate().skip(i + 1) {
+                let along = (along_path[b.at] - along_path[a.at]).abs();
+                if along > longest_reach {
+                    break;
+                }
                 let reach = (o.crossing_widths * a.width.max(b.width)).max(o.tangent_px as f64);
-                let along = path_length(&path[a.at.min(b.at)..=a.at.max(b.at)]);
                 let cross = |d: (f64, f64), h: (f64, f64)| h.0 * d.1 - h.1 * d.0;
                 let opposite_sides = cross(a.direction, a.heading) * cross(b.direction, b.heading) < 0.0;
                 let similar = (a.width.max(0.5) / b.width.max(0.5)).ln().abs() <= std::f64::consts::LN_2;
