@@ -19,6 +19,7 @@ use image::RgbImage;
 
 use crate::pipeline::colour::is_plant_coloured;
 use crate::pipeline::definitions::Point;
+use crate::pipeline::gray::RGB2GRAY_WEIGHTS;
 
 /// Tunables of [`is_man_made`] and of the length rules. Lengths are pixels of the analysed image.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -99,7 +100,7 @@ pub fn is_edge(points: &[Point], photo: &RgbImage, width_px: f64, options: &Evid
     let (w, h) = (f64::from(photo.width()) - 1.0, f64::from(photo.height()) - 1.0);
     let luma = |x: f64, y: f64| -> f64 {
         let p = photo.get_pixel(x.round().clamp(0.0, w) as u32, y.round().clamp(0.0, h) as u32).0;
-        0.299 * f64::from(p[0]) + 0.587 * f64::from(p[1]) + 0.114 * f64::from(p[2])
+        p.iter().zip(RGB2GRAY_WEIGHTS).map(|(&v, k)| f64::from(k) * f64::from(v)).sum()
     };
     let side = width_px.max(2.0);
     let (mut edge, mut total) = (0usize, 0usize);
@@ -198,8 +199,7 @@ mod tests {
     #[test]
     fn a_path_along_a_step_edge_is_an_edge_a_ridge_is_not() {
         // A dark rail (x < 60) against a white wall; a bright 5-px root at x = 140 on grey paper.
-        let photo = RgbImage::from_fn(200, 160, |x, y| {
-            let _ = y;
+        let photo = RgbImage::from_fn(200, 160, |x, _| {
             if x < 60 {
                 image::Rgb([30, 30, 30])
             } else if (138..=142).contains(&x) {

@@ -66,7 +66,8 @@ fn tangent(pixels: &[[u32; 2]], k: usize) -> (f64, f64) {
     if len == 0.0 { (0.0, 0.0) } else { (dx / len, dy / len) }
 }
 
-fn mean_width(pixels: &[[u32; 2]], width: &[f32], stride: usize) -> f64 {
+/// Mean of `width` (a `stride`-wide map) over `pixels`.
+pub(super) fn mean_width(pixels: &[[u32; 2]], width: &[f32], stride: usize) -> f64 {
     let sum: f64 = pixels.iter().map(|p| f64::from(width[p[1] as usize * stride + p[0] as usize])).sum();
     sum / pixels.len().max(1) as f64
 }

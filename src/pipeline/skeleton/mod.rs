@@ -108,16 +108,12 @@ pub fn trace_branches(
         })
         .collect();
     let length = |k: usize| graph::path_length(&traced[k].pixels);
-    let mean_width = |k: usize| {
-        let pixels = &traced[k].pixels;
-        pixels.iter().map(|p| f64::from(width[p[1] as usize * stride + p[0] as usize])).sum::<f64>()
-            / pixels.len() as f64
-    };
+    let mean_width: Vec<f64> = traced.iter().map(|t| hierarchy::mean_width(&t.pixels, &width, stride)).collect();
     let mut keep: Vec<bool> = (0..traced.len())
         .map(|k| {
             length(k) >= ev.min_branch_px
                 && !evidence::is_man_made(&polylines[k], photo, ev)
-                && !evidence::is_edge(&polylines[k], photo, mean_width(k), ev)
+                && !evidence::is_edge(&polylines[k], photo, mean_width[k], ev)
         })
         .collect();
 
@@ -162,7 +158,7 @@ pub fn trace_branches(
                 end,
                 votes: pixels.len() as u32,
                 polyline,
-                width_px: Some(mean_width(k)),
+                width_px: Some(mean_width[k]),
                 order: Some(order[k]),
                 parent: parent[k].map(|q| position[&q]),
             }
