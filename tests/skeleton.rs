@@ -162,3 +162,31 @@ fn every_branch_of_every_model_carries_the_structure_fields() {
         }
     }
 }
+
+/// A 512×512 pattern: `wire(x, y)` pixels grey (galvanised wire), the rest sky.
+fn pattern(wire: impl Fn(u32, u32) -> bool) -> RgbImage {
+    RgbImage::from_fn(512, 512, |x, y| if wire(x, y) { Rgb([110, 110, 110]) } else { SKY })
+}
+
+#[test]
+fn a_wire_mesh_a_net_or_a_checkerboard_is_not_a_plant() {
+    // Hundreds of crossings, whose thinned centreline holds junctions of hundreds of edges (the
+    // checkerboard's: one junction of ~1000 loops). They cost the skeleton model 10–50 s and
+    // 2–6 GB before its walks were bounded by the graph's size (hierarchy.rs) and its thinning by
+    // the mask's area (centreline.rs); they hold no branch.
+    let scenes = [
+        ("grid of 2-px wires every 5 px", pattern(|x, y| x % 5 < 2 || y % 5 < 2), &["dark"][..]),
+        ("grid of 3-px wires every 12 px", pattern(|x, y| x % 12 < 3 || y % 12 < 3), &["dark", "both"][..]),
+        ("2-px checkerboard", pattern(|x, y| (x / 2 + y / 2) % 2 == 0), &["dark", "both"][..]),
+        ("diagonal net", pattern(|x, y| (x + y) % 7 < 2 || (x + 512 - y) % 7 < 2), &["dark", "both"][..]),
+    ];
+    for (what, photo, polarities) in &scenes {
+        for ridges in *polarities {
+            let options =
+                options_from_pairs([("model", RawValue::Text("skeleton")), ("ridges", RawValue::Text(ridges))])
+                    .unwrap();
+            let analysis = analyze(photo, &options).unwrap();
+            assert!(analysis.branches.is_empty(), "{what}, ridges={ridges}: {} branches", analysis.branches.len());
+        }
+    }
+}

@@ -6,7 +6,7 @@
 use plantbranch::pipeline::Options;
 
 /// Every tunable's name, for error messages.
-pub const NAMES: [&str; 17] = [
+pub const NAMES: [&str; 18] = [
     "skeleton.centreline.low_ratio",
     "skeleton.graph.spur_widths",
     "skeleton.graph.spur_min_px",
@@ -17,6 +17,7 @@ pub const NAMES: [&str; 17] = [
     "skeleton.hierarchy.tangent_px",
     "skeleton.hierarchy.crossing_widths",
     "skeleton.hierarchy.crossing_turn_deg",
+    "skeleton.hierarchy.max_junction_px",
     "skeleton.evidence.straight_share",
     "skeleton.evidence.man_made_px",
     "skeleton.evidence.min_plant_share",
@@ -69,6 +70,7 @@ pub fn apply(options: &mut Options, key: &str, value: &str) -> Result<(), String
         "skeleton.hierarchy.tangent_px" => s.hierarchy.tangent_px = value.parse().map_err(|_| bad())?,
         "skeleton.hierarchy.crossing_widths" => s.hierarchy.crossing_widths = f()?,
         "skeleton.hierarchy.crossing_turn_deg" => s.hierarchy.crossing_turn_deg = f()?,
+        "skeleton.hierarchy.max_junction_px" => s.hierarchy.max_junction_px = f()?,
         "skeleton.evidence.straight_share" => s.evidence.straight_share = f()?,
         "skeleton.evidence.man_made_px" => s.evidence.man_made_px = f()?,
         "skeleton.evidence.min_plant_share" => s.evidence.min_plant_share = f()?,

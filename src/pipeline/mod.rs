@@ -167,6 +167,7 @@ pub const SKELETON_OPTIONS: SkeletonOptions = SkeletonOptions {
         tangent_px: 6,
         crossing_widths: 4.0,
         crossing_turn_deg: 35.0,
+        max_junction_px: 48.0,
     },
     evidence: EvidenceOptions {
         straight_share: 0.02,
@@ -550,7 +551,8 @@ fn analyze_in_frame(
             // photo, or a full-resolution analysis, gets them in proportion.
             let long_side = f64::from(aw.max(ah)) / f64::from(ANALYSIS_SIDE_PX);
             let skeleton_options = options.skeleton.scaled(long_side);
-            let traced = skeleton::trace_branches(analysed, v, level, &options.size_filter, &skeleton_options);
+            let stop = || control.cancel.is_some_and(|flag| flag.load(Ordering::Relaxed));
+            let traced = skeleton::trace_branches(analysed, v, level, &options.size_filter, &skeleton_options, &stop)?;
             timings.branches = t.elapsed();
             Found {
                 branches: traced.branches,

@@ -95,43 +95,62 @@ fn neighbour_groups(ring: u8) -> u32 {
 
 /// Zhang–Suen thinning, then the staircase corners removed: a one-pixel, 8-connected centreline
 /// with the topology of `mask`.
+///
+/// A pixel's fate in a sub-iteration depends only on its ring and on the sub-iteration's parity,
+/// so after the first two only the pixels whose ring changed since the last sub-iteration of the
+/// same parity (the neighbours of the pixels removed in the two before) are looked at again. The
+/// result is Zhang–Suen's (tested against the every-pixel form), at a cost of the mask's area in
+/// all instead of its area per iteration: a solid blob n pixels across costs n², not n³, and a
+/// mesh that thins a pixel at a time does not cost its size per pixel.
 pub fn thin(mask: &Mask) -> Mask {
     let (width, height) = mask.dimensions();
     let mut p = Padded::new(mask);
-    let mut live: Vec<usize> = (0..p.px.len()).filter(|&i| p.px[i] != 0).collect();
-    let mut doomed = Vec::new();
-    loop {
-        let mut changed = false;
-        for pass in 0..2 {
-            doomed.clear();
-            for &i in &live {
-                let r = p.ring(i);
-                let b = r.count_ones();
-                if !(3..=6).contains(&b) {
-                    continue;
-                }
-                // A(P1): 0 → 1 transitions around the ring.
-                let a = (0..8).filter(|&k| r >> k & 1 == 0 && r >> ((k + 1) % 8) & 1 == 1).count();
-                if a != 1 {
-                    continue;
-                }
-                let bit = |k: usize| r >> k & 1 == 1;
-                let (n, e, s, wst) = (bit(0), bit(2), bit(4), bit(6));
-                let remove = if pass == 0 { !(e && s && (n || wst)) } else { !(n && wst && (e || s)) };
-                if remove {
-                    doomed.push(i);
-                }
-            }
-            for &i in &doomed {
-                p.px[i] = 0;
-            }
-            changed |= !doomed.is_empty();
-            live.retain(|&i| p.px[i] != 0);
+    let w = p.w;
+    let removable = |p: &Padded, i: usize, pass: usize| {
+        let r = p.ring(i);
+        if !(3..=6).contains(&r.count_ones()) {
+            return false;
         }
-        if !changed {
+        // A(P1): 0 → 1 transitions around the ring.
+        if (0..8).filter(|&k| r >> k & 1 == 0 && r >> ((k + 1) % 8) & 1 == 1).count() != 1 {
+            return false;
+        }
+        let bit = |k: usize| r >> k & 1 == 1;
+        let (n, e, s, wst) = (bit(0), bit(2), bit(4), bit(6));
+        if pass == 0 { !(e && s && (n || wst)) } else { !(n && wst && (e || s)) }
+    };
+    let everything: Vec<usize> = (0..p.px.len()).filter(|&i| p.px[i] != 0).collect();
+    // The pixels removed in the last two sub-iterations, and a stamp per pixel against listing
+    // one twice.
+    let (mut last, mut before): (Vec<usize>, Vec<usize>) = (Vec::new(), Vec::new());
+    let mut stamp = vec![0u32; p.px.len()];
+    let mut candidates = Vec::new();
+    for t in 0u32.. {
+        let pass = (t % 2) as usize;
+        candidates.clear();
+        if t < 2 {
+            candidates.extend_from_slice(&everything);
+        } else {
+            for &i in last.iter().chain(&before) {
+                for j in [i - w - 1, i - w, i - w + 1, i - 1, i + 1, i + w - 1, i + w, i + w + 1] {
+                    if p.px[j] != 0 && stamp[j] != t + 1 {
+                        stamp[j] = t + 1;
+                        candidates.push(j);
+                    }
+                }
+            }
+        }
+        let doomed: Vec<usize> =
+            candidates.iter().copied().filter(|&i| p.px[i] != 0 && removable(&p, i, pass)).collect();
+        for &i in &doomed {
+            p.px[i] = 0;
+        }
+        if t >= 1 && doomed.is_empty() && last.is_empty() {
             break;
         }
+        before = std::mem::replace(&mut last, doomed);
     }
+    let live: Vec<usize> = (0..p.px.len()).filter(|&i| p.px[i] != 0).collect();
     remove_corners_padded(&mut p, &live);
     p.into_mask(width, height)
 }
@@ -229,6 +248,55 @@ mod tests {
         let degrees: Vec<u32> = (0..p.px.len()).filter(|&i| p.px[i] != 0).map(|i| p.ring(i).count_ones()).collect();
         assert_eq!(degrees.iter().filter(|&&d| d == 1).count(), 2, "{degrees:?}");
         assert!(degrees.iter().all(|&d| d <= 2), "{degrees:?}");
+    }
+
+    /// Zhang–Suen as published (T. Y. Zhang, C. Y. Suen, *A fast parallel algorithm for thinning
+    /// digital patterns*, CACM 27(3), 1984): every foreground pixel examined in every sub-iteration.
+    fn zhang_suen_every_pixel(mask: &Mask) -> Mask {
+        let (width, height) = mask.dimensions();
+        let mut p = Padded::new(mask);
+        loop {
+            let mut changed = false;
+            for pass in 0..2 {
+                let doomed: Vec<usize> = (0..p.px.len())
+                    .filter(|&i| p.px[i] != 0)
+                    .filter(|&i| {
+                        let r = p.ring(i);
+                        let a = (0..8).filter(|&k| r >> k & 1 == 0 && r >> ((k + 1) % 8) & 1 == 1).count();
+                        let bit = |k: usize| r >> k & 1 == 1;
+                        let (n, e, s, w) = (bit(0), bit(2), bit(4), bit(6));
+                        let keep = if pass == 0 { e && s && (n || w) } else { n && w && (e || s) };
+                        (3..=6).contains(&r.count_ones()) && a == 1 && !keep
+                    })
+                    .collect();
+                for &i in &doomed {
+                    p.px[i] = 0;
+                }
+                changed |= !doomed.is_empty();
+            }
+            if !changed {
+                break;
+            }
+        }
+        let live: Vec<usize> = (0..p.px.len()).filter(|&i| p.px[i] != 0).collect();
+        remove_corners_padded(&mut p, &live);
+        p.into_mask(width, height)
+    }
+
+    #[test]
+    fn thinning_by_the_boundary_gives_zhang_suen_on_blobs_meshes_and_noise() {
+        let mut noise = crate::test_noise::SplitMix64::new(7);
+        let shapes: Vec<Mask> = vec![
+            Mask::from_fn(90, 70, |x, y| {
+                image::Luma([255 * u8::from((x as i32 - 45).pow(2) + (y as i32 - 35).pow(2) < 900)])
+            }),
+            Mask::from_fn(90, 70, |x, y| image::Luma([255 * u8::from(x % 5 < 3 || y % 7 < 4)])),
+            Mask::from_fn(90, 70, |_, _| image::Luma([255 * u8::from(noise.next_u64() % 3 != 0)])),
+            Mask::from_pixel(64, 48, image::Luma([255])),
+        ];
+        for (k, m) in shapes.iter().enumerate() {
+            assert_eq!(thin(m), zhang_suen_every_pixel(m), "shape {k}");
+        }
     }
 
     #[test]

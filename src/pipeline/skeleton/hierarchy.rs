@@ -26,6 +26,11 @@ pub struct HierarchyOptions {
     pub crossing_widths: f64,
     /// See [`crossing_widths`](Self::crossing_widths), degrees.
     pub crossing_turn_deg: f64,
+    /// A junction more than this many pixels across is not a fork but a blob, a mesh or a net (its
+    /// thinned centreline one cluster of many edges): walks end at it, as at the photo's border,
+    /// and what lies beyond it is a piece of its own. On the real roots and the fixtures (every
+    /// polarity) junctions are at most 31 px across at 512 px; a 5-px grid's is the whole grid.
+    pub max_junction_px: f64,
 }
 
 /// Where a branch starts: one edge from a junction, or two edges that cross another branch and
@@ -46,6 +51,10 @@ struct Side {
     heading: (f64, f64),
 }
 
+/// How many times over its pixels a piece's trial walks (one from each tip, to choose the base)
+/// may walk it in all.
+const TRIAL_WALKS: usize = 16;
+
 /// One branch as a pixel path of the analysed image, base first.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TracedBranch {
@@ -57,19 +66,70 @@ pub struct TracedBranch {
     pub parent: Option<usize>,
 }
 
-/// Direction from `pixels[0]` over `k` pixels, unit vector (zero for a single pixel).
-fn tangent(pixels: &[[u32; 2]], k: usize) -> (f64, f64) {
-    let a = pixels[0];
-    let b = pixels[k.min(pixels.len() - 1)];
-    let (dx, dy) = (f64::from(b[0]) - f64::from(a[0]), f64::from(b[1]) - f64::from(a[1]));
-    let len = dx.hypot(dy);
-    if len == 0.0 { (0.0, 0.0) } else { (dx / len, dy / len) }
-}
-
 /// Mean of `width` (a `stride`-wide map) over `pixels`.
 pub(super) fn mean_width(pixels: &[[u32; 2]], width: &[f32], stride: usize) -> f64 {
     let sum: f64 = pixels.iter().map(|p| f64::from(width[p[1] as usize * stride + p[0] as usize])).sum();
     sum / pixels.len().max(1) as f64
+}
+
+/// Which edges a walk may no longer take: the branches' own marks ([`BranchMarks`]), or a
+/// trial's ([`TrialMarks`]).
+trait Marks {
+    fn is_used(&self, e: usize) -> bool;
+    fn mark(&mut self, e: usize);
+    /// Whether a walk already met edge `e` as a side edge (its seed is queued).
+    fn is_claimed(&self, _e: usize) -> bool {
+        false
+    }
+    fn claim(&mut self, _e: usize) {}
+}
+
+/// The edges walked by a branch, and those queued as another's side edge: an edge met again (at a
+/// junction of many edges, where every walk that arrives meets all of them) is not queued again,
+/// so the seeds stay as many as the edges and the crossings to pair as many as a junction's edges
+/// once, not once per walk through it.
+struct BranchMarks {
+    used: Vec<bool>,
+    claimed: Vec<bool>,
+}
+
+impl Marks for BranchMarks {
+    fn is_used(&self, e: usize) -> bool {
+        self.used[e]
+    }
+    fn mark(&mut self, e: usize) {
+        self.used[e] = true;
+    }
+    fn is_claimed(&self, e: usize) -> bool {
+        self.claimed[e]
+    }
+    fn claim(&mut self, e: usize) {
+        self.claimed[e] = true;
+    }
+}
+
+/// The marks of one trial walk, stamped with the trial's number so that a new trial starts clean
+/// without clearing (or copying) a mark per edge of the graph: a piece with many tips (a mesh, a
+/// net) costs its walks, not tips × edges.
+struct TrialMarks<'a> {
+    stamp: &'a mut [u32],
+    now: u32,
+}
+
+impl Marks for TrialMarks<'_> {
+    fn is_used(&self, e: usize) -> bool {
+        self.stamp[e] == self.now
+    }
+    fn mark(&mut self, e: usize) {
+        self.stamp[e] = self.now;
+    }
+}
+
+/// Unit vector from `a` to `b` (zero when they are the same pixel).
+fn direction(a: [u32; 2], b: [u32; 2]) -> (f64, f64) {
+    let (dx, dy) = (f64::from(b[0]) - f64::from(a[0]), f64::from(b[1]) - f64::from(a[1]));
+    let len = dx.hypot(dy);
+    if len == 0.0 { (0.0, 0.0) } else { (dx / len, dy / len) }
 }
 
 struct Walker<'a> {
@@ -79,20 +139,31 @@ struct Walker<'a> {
     width: &'a [f32],
     stride: usize,
     options: &'a HierarchyOptions,
+    /// Nodes that end walks ([`HierarchyOptions::max_junction_px`]).
+    barrier: Vec<bool>,
+    /// Asked every [`STOP_CHECK_STEPS`] steps of a walk; `true` ends it (the analysis is cancelled).
+    stop: &'a dyn Fn() -> bool,
 }
+
+/// Steps of a walk between two calls of [`Walker::stop`].
+const STOP_CHECK_STEPS: usize = 1024;
 
 impl Walker<'_> {
     /// Edge `e`'s pixels starting at the end where `from_side` says.
-    fn oriented(&self, e: usize, from_side: bool) -> Vec<[u32; 2]> {
+    fn oriented(&self, e: usize, from_side: bool) -> impl Iterator<Item = [u32; 2]> + '_ {
         let p = &self.graph.edges[e].pixels;
-        if from_side { p.clone() } else { p.iter().rev().copied().collect() }
+        let (forward, backward) = if from_side { (Some(p.iter()), None) } else { (None, Some(p.iter().rev())) };
+        forward.into_iter().flatten().chain(backward.into_iter().flatten()).copied()
     }
 
-    /// The first `k + 1` pixels of edge `e` from the end where `from_side` says.
-    fn head(&self, e: usize, from_side: bool, k: usize) -> Vec<[u32; 2]> {
+    /// Direction and mean width of the first `tangent_px + 1` pixels of edge `e` from the end
+    /// where `from_side` says.
+    fn head(&self, e: usize, from_side: bool) -> ((f64, f64), f64) {
         let p = &self.graph.edges[e].pixels;
-        let n = p.len().min(k + 1);
-        if from_side { p[..n].to_vec() } else { p.iter().rev().take(n).copied().collect() }
+        let n = p.len().min(self.options.tangent_px + 1);
+        let (first, last, run) =
+            if from_side { (p[0], p[n - 1], &p[..n]) } else { (p[p.len() - 1], p[p.len() - n], &p[p.len() - n..]) };
+        (direction(first, last), mean_width(run, self.width, self.stride))
     }
 
     fn far_node(&self, e: usize, from_side: bool) -> usize {
@@ -101,50 +172,59 @@ impl Walker<'_> {
     }
 
     /// Follows the most collinear continuation from node `start` along `(e, side)`, marking edges in
-    /// `used`; returns the path and where the other edges met at its junctions start branches.
-    fn walk(&self, start_edge: (usize, bool), used: &mut [bool]) -> (Vec<[u32; 2]>, Vec<Seed>) {
+    /// `used`, until no edge continues it, [`stop`](Self::stop) says so, or (for a trial) its work
+    /// (pixels walked and edges looked at) reaches `max_work`; returns the path and, when `seeds` is
+    /// asked for, where the edges met at its junctions that were not met before start branches.
+    fn walk(
+        &self,
+        start_edge: (usize, bool),
+        used: &mut impl Marks,
+        seeds: bool,
+        max_work: usize,
+    ) -> (Vec<[u32; 2]>, Vec<Seed>) {
         let (mut e, mut side) = start_edge;
-        let mut path = self.oriented(e, side);
+        let mut path: Vec<[u32; 2]> = self.oriented(e, side).collect();
         let mut side_edges = Vec::new();
-        used[e] = true;
-        loop {
+        used.mark(e);
+        let k = self.options.tangent_px;
+        let mut work = path.len();
+        for step in 1.. {
             let node = self.far_node(e, side);
-            let tail: Vec<[u32; 2]> = path.iter().rev().take(self.options.tangent_px + 1).copied().collect();
-            let (hx, hy) = tangent(&tail, self.options.tangent_px);
-            let heading = (-hx, -hy);
-            let here = mean_width(&tail, self.width, self.stride);
+            work += self.at[node].len();
+            if self.barrier[node] || work >= max_work || (step % STOP_CHECK_STEPS == 0 && (self.stop)()) {
+                break;
+            }
+            let tail = &path[path.len().saturating_sub(k + 1)..];
+            let heading = direction(tail[0], tail[tail.len() - 1]);
+            let here = mean_width(tail, self.width, self.stride);
             let mut best: Option<(f64, usize, bool)> = None;
             for &(c, c_side) in &self.at[node] {
-                if used[c] {
+                if used.is_used(c) {
                     continue;
                 }
-                let p = self.head(c, c_side, self.options.tangent_px);
-                let t = tangent(&p, self.options.tangent_px);
+                let (t, w) = self.head(c, c_side);
                 let turn = (heading.0 * t.0 + heading.1 * t.1).clamp(-1.0, 1.0).acos().to_degrees();
-                let w = mean_width(&p, self.width, self.stride);
                 let score = turn + self.options.width_weight_deg * (w.max(0.5) / here.max(0.5)).ln().abs();
                 if turn <= self.options.max_turn_deg && best.is_none_or(|(s, _, _)| score < s) {
                     best = Some((score, c, c_side));
                 }
             }
-            for &(c, c_side) in &self.at[node] {
-                if !used[c] && best.is_none_or(|(_, b, _)| b != c) {
-                    let p = self.head(c, c_side, self.options.tangent_px);
-                    side_edges.push(Side {
-                        edge: (c, c_side),
-                        at: path.len() - 1,
-                        direction: tangent(&p, self.options.tangent_px),
-                        width: mean_width(&p, self.width, self.stride),
-                        heading,
-                    });
+            if seeds {
+                for &(c, c_side) in &self.at[node] {
+                    if !used.is_used(c) && !used.is_claimed(c) && best.is_none_or(|(_, b, _)| b != c) {
+                        used.claim(c);
+                        let (direction, width) = self.head(c, c_side);
+                        side_edges.push(Side { edge: (c, c_side), at: path.len() - 1, direction, width, heading });
+                    }
                 }
             }
             let Some((_, c, c_side)) = best else { break };
-            used[c] = true;
-            path.extend(self.oriented(c, c_side).into_iter().skip(1));
+            used.mark(c);
+            append_path(&mut path, self.oriented(c, c_side));
+            work += self.graph.edges[c].pixels.len();
             (e, side) = (c, c_side);
         }
-        let seeds = self.pair_crossings(&path, side_edges);
+        let seeds = if seeds { self.pair_crossings(&path, side_edges) } else { Vec::new() };
         (path, seeds)
     }
 
@@ -226,25 +306,43 @@ fn append_path(a: &mut Vec<[u32; 2]>, b: impl IntoIterator<Item = [u32; 2]>) {
 /// The branches of every connected piece of `graph`, parents before children. `width` is the
 /// local width at each pixel of the `stride`-wide analysed image. A piece's base is, among its
 /// tips whose continuation path is at least 60 % as long as the longest, the thickest; a piece
-/// without tips (a loop) starts at its widest node.
+/// without tips (a loop) starts at its widest node. `None` when `stop` said so (it is asked
+/// between walks and every [`STOP_CHECK_STEPS`] steps of one).
+///
+/// The work is bounded by the graph's size, whatever its shape: each edge is walked once and
+/// queued as a seed at most once, the trial walks of a piece do at most [`TRIAL_WALKS`] times its
+/// size in work, and the crossings compared at a junction are those of its edges, once. A mesh or
+/// a net (a junction of a thousand edges) costs what its pixels cost, not their square.
 pub fn assemble_branches(
     graph: &SkeletonGraph,
     width: &[f32],
     stride: usize,
     options: &HierarchyOptions,
-) -> Vec<TracedBranch> {
+    stop: &dyn Fn() -> bool,
+) -> Option<Vec<TracedBranch>> {
     let mut at = vec![Vec::new(); graph.nodes.len()];
     for (k, e) in graph.edges.iter().enumerate() {
         at[e.from].push((k, true));
         at[e.to].push((k, false));
     }
     let o = options;
-    let walker = Walker { graph, at, width, stride, options };
+    let barrier = graph
+        .nodes
+        .iter()
+        .map(|n| {
+            let extent = |axis: usize| {
+                let (lo, hi) = n.pixels.iter().fold((u32::MAX, 0), |(lo, hi), p| (lo.min(p[axis]), hi.max(p[axis])));
+                f64::from(hi.saturating_sub(lo) + 1)
+            };
+            n.kind == NodeKind::Junction && extent(0).max(extent(1)) > o.max_junction_px
+        })
+        .collect();
+    let walker = Walker { graph, at, width, stride, options, barrier, stop };
     // Pieces: nodes joined by edges.
     let mut piece_of = vec![usize::MAX; graph.nodes.len()];
     let mut pieces: Vec<Vec<usize>> = Vec::new();
     for start in 0..graph.nodes.len() {
-        if piece_of[start] != usize::MAX || walker.at[start].is_empty() {
+        if piece_of[start] != usize::MAX || walker.at[start].is_empty() || walker.barrier[start] {
             continue;
         }
         let id = pieces.len();
@@ -255,7 +353,7 @@ pub fn assemble_branches(
             let n = members[k];
             for &(e, side) in &walker.at[n] {
                 let m = walker.far_node(e, side);
-                if piece_of[m] == usize::MAX {
+                if piece_of[m] == usize::MAX && !walker.barrier[m] {
                     piece_of[m] = id;
                     members.push(m);
                 }
@@ -265,7 +363,8 @@ pub fn assemble_branches(
         pieces.push(members);
     }
 
-    let mut used = vec![false; graph.edges.len()];
+    let mut used = BranchMarks { used: vec![false; graph.edges.len()], claimed: vec![false; graph.edges.len()] };
+    let (mut stamps, mut trial_stamp) = (vec![0u32; graph.edges.len()], 0u32);
     let mut out: Vec<TracedBranch> = Vec::new();
     for members in &pieces {
         let tips: Vec<usize> = members
@@ -283,12 +382,22 @@ pub fn assemble_branches(
                 .expect("a piece has a node");
             walker.at[widest][0]
         } else {
+            // A trial walk from each tip, together at most TRIAL_WALKS times the piece's work (its
+            // pixels and edge ends): a plant's piece (tens of tips) is walked whole from every tip,
+            // a mesh or a net (thousands) is not walked thousands of times over.
+            let piece_work: usize = members
+                .iter()
+                .flat_map(|&n| &walker.at[n])
+                .map(|&(e, _)| graph.edges[e].pixels.len() + 1)
+                .sum::<usize>();
+            let max_work = (piece_work * TRIAL_WALKS / tips.len()).max(2 * options.tangent_px + 1);
             let trial: Vec<(f64, f64, (usize, bool))> = tips
                 .iter()
                 .map(|&t| {
                     let first = walker.at[t][0];
-                    let mut scratch = used.clone();
-                    let (path, _) = walker.walk(first, &mut scratch);
+                    trial_stamp += 1;
+                    let mut marks = TrialMarks { stamp: &mut stamps, now: trial_stamp };
+                    let (path, _) = walker.walk(first, &mut marks, false, max_work);
                     let base = &path[..path.len().min(options.tangent_px * 2 + 1)];
                     (path_length(&path), mean_width(base, width, stride), first)
                 })
@@ -301,14 +410,21 @@ pub fn assemble_branches(
                 .expect("the longest qualifies")
                 .2
         };
+        if stop() {
+            return None;
+        }
+        used.claim(start_edge.0);
         let mut queue = VecDeque::from([(Seed::Edge(start_edge), 0u32, None::<usize>)]);
         while let Some((seed, order, parent)) = queue.pop_front() {
+            if stop() {
+                return None;
+            }
             let (pixels, others) = match seed {
-                Seed::Edge(edge) if !used[edge.0] => walker.walk(edge, &mut used),
-                Seed::Through { first, second, between } if !used[first.0] && !used[second.0] => {
+                Seed::Edge(edge) if !used.used[edge.0] => walker.walk(edge, &mut used, true, usize::MAX),
+                Seed::Through { first, second, between } if !used.used[first.0] && !used.used[second.0] => {
                     // Both halves walked outward from the crossing; the thicker end is the base.
-                    let (one, mut others) = walker.walk(first, &mut used);
-                    let (two, more) = walker.walk(second, &mut used);
+                    let (one, mut others) = walker.walk(first, &mut used, true, usize::MAX);
+                    let (two, more) = walker.walk(second, &mut used, true, usize::MAX);
                     others.extend(more);
                     let end_width = |p: &[[u32; 2]]| mean_width(&p[..p.len().min(o.tangent_px * 2 + 1)], width, stride);
                     let (base_half, tip_half, between) = if end_width(&one) >= end_width(&two) {
@@ -323,8 +439,8 @@ pub fn assemble_branches(
                 }
                 Seed::Through { first, second, .. } => {
                     // One half already belongs to another branch: the other starts its own.
-                    match [first, second].into_iter().find(|e| !used[e.0]) {
-                        Some(edge) => walker.walk(edge, &mut used),
+                    match [first, second].into_iter().find(|e| !used.used[e.0]) {
+                        Some(edge) => walker.walk(edge, &mut used, true, usize::MAX),
                         None => continue,
                     }
                 }
@@ -335,14 +451,14 @@ pub fn assemble_branches(
             queue.extend(others.into_iter().map(|o| (o, order + 1, Some(index))));
         }
     }
-    out
+    Some(out)
 }
 
 #[cfg(test)]
 mod tests {
     use super::super::graph::build_graph;
     use super::*;
-    use crate::pipeline::definitions::Mask;
+    use crate::pipeline::definitions::{Mask, Point};
 
     const OPTIONS: HierarchyOptions = HierarchyOptions {
         max_turn_deg: 60.0,
@@ -350,6 +466,7 @@ mod tests {
         tangent_px: 6,
         crossing_widths: 4.0,
         crossing_turn_deg: 35.0,
+        max_junction_px: 48.0,
     };
 
     #[test]
@@ -365,7 +482,7 @@ mod tests {
         }
         let width: Vec<f32> = (0..60 * 64).map(|i| if i / 60 > 40 { 6.0 } else { 3.0 }).collect();
         let g = build_graph(&m);
-        let b = assemble_branches(&g, &width, 60, &OPTIONS);
+        let b = assemble_branches(&g, &width, 60, &OPTIONS, &|| false).unwrap();
         assert_eq!(b.len(), 2, "{b:?}");
         assert_eq!((b[0].order, b[0].parent), (0, None));
         assert_eq!(b[0].pixels[0], [20, 60], "the base is the thick end");
@@ -386,7 +503,7 @@ mod tests {
         }
         let width: Vec<f32> = (0..60 * 64).map(|i| if i / 60 > 40 { 6.0 } else { 3.0 }).collect();
         let g = build_graph(&m);
-        let b = assemble_branches(&g, &width, 60, &OPTIONS);
+        let b = assemble_branches(&g, &width, 60, &OPTIONS, &|| false).unwrap();
         assert_eq!(b.len(), 2, "{b:?}");
         assert_eq!(b[0].pixels[0], [20, 60]);
         let ends = [b[1].pixels[0], *b[1].pixels.last().unwrap()];
@@ -403,7 +520,66 @@ mod tests {
             m.put_pixel(20 + k, 30 - k, image::Luma([255]));
             m.put_pixel(20 + k, 30 + k, image::Luma([255]));
         }
-        let b = assemble_branches(&build_graph(&m), &width, 60, &OPTIONS);
+        let b = assemble_branches(&build_graph(&m), &width, 60, &OPTIONS, &|| false).unwrap();
         assert_eq!(b.len(), 3, "two side branches on one side of the stem are two: {b:?}");
+    }
+
+    /// One junction with `n` loops, each leaving it at its own angle and coming back: the
+    /// centreline of a checkerboard or of a fine net, whose thinning leaves one junction of
+    /// hundreds of edges.
+    fn flower(n: usize) -> SkeletonGraph {
+        use super::super::graph::{Edge, Node};
+        let centre = [200u32, 200u32];
+        let node = Node { position: Point::new(200.0, 200.0), kind: NodeKind::Junction, pixels: vec![centre] };
+        let edges = (0..n)
+            .map(|k| {
+                let a = k as f64 / n as f64 * std::f64::consts::TAU;
+                let out = (1..=40).map(|r| {
+                    [(200.0 + f64::from(r) * a.cos()).round() as u32, (200.0 + f64::from(r) * a.sin()).round() as u32]
+                });
+                let back = (1..40).rev().map(|r| {
+                    [
+                        (200.0 + f64::from(r) * (a + 0.05).cos()).round() as u32,
+                        (200.0 + f64::from(r) * (a + 0.05).sin()).round() as u32,
+                    ]
+                });
+                let pixels = std::iter::once(centre).chain(out).chain(back).chain(std::iter::once(centre)).collect();
+                Edge { from: 0, to: 0, pixels }
+            })
+            .collect();
+        SkeletonGraph { nodes: vec![node], edges }
+    }
+
+    #[test]
+    fn a_junction_of_many_edges_costs_its_edges_not_their_square() {
+        // Every walk that comes back to the junction meets all its unwalked edges; before the
+        // seeds were queued once per edge, 600 loops made ~180 000 seeds (and as many crossings
+        // compared per walk), seconds and gigabytes for a checkerboard photo.
+        let g = flower(600);
+        let width = vec![2.0f32; 400 * 400];
+        let calls = std::cell::Cell::new(0usize);
+        let stop = || {
+            calls.set(calls.get() + 1);
+            false
+        };
+        let b = assemble_branches(&g, &width, 400, &OPTIONS, &stop).unwrap();
+        assert!(!b.is_empty() && b.len() <= g.edges.len());
+        // `stop` is asked once a seed taken from the queue and once every STOP_CHECK_STEPS steps.
+        assert!(calls.get() <= 2 * g.edges.len() + 2, "{} seeds and checks for {} edges", calls.get(), g.edges.len());
+        let walked: usize = b.iter().map(|t| t.pixels.len()).sum();
+        assert!(walked <= g.edges.iter().map(|e| e.pixels.len()).sum::<usize>() + b.len());
+    }
+
+    #[test]
+    fn a_stop_request_ends_the_walks() {
+        let g = flower(50);
+        let width = vec![2.0f32; 400 * 400];
+        let calls = std::cell::Cell::new(0usize);
+        let stop = || {
+            calls.set(calls.get() + 1);
+            calls.get() > 3
+        };
+        assert!(assemble_branches(&g, &width, 400, &OPTIONS, &stop).is_none());
+        assert_eq!(calls.get(), 4, "the walks stop at the first request");
     }
 }

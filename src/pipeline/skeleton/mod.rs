@@ -19,6 +19,7 @@ use image::RgbImage;
 use super::branches::{Branch, normal_form};
 use super::components::{SizeFilterOptions, remove_small_components};
 use super::definitions::{GrayF32, Mask, Point};
+use super::error::PipelineError;
 use centreline::CentrelineOptions;
 use evidence::EvidenceOptions;
 use graph::{GraphOptions, NodeKind, SkeletonGraph};
@@ -45,6 +46,7 @@ impl SkeletonOptions {
         let px = |v: f64| (v * factor).max(1.0);
         o.graph.spur_min_px = px(o.graph.spur_min_px);
         o.graph.bridge_px = px(o.graph.bridge_px);
+        o.hierarchy.max_junction_px = px(o.hierarchy.max_junction_px);
         o.hierarchy.tangent_px = (o.hierarchy.tangent_px as f64 * factor).round().max(3.0) as usize;
         o.evidence.man_made_px = px(o.evidence.man_made_px);
         o.evidence.border_px = px(o.evidence.border_px);
@@ -78,14 +80,17 @@ pub struct Traced {
 
 /// Traces the branches of `photo` (the analysed image) from its `vesselness`, binarised at `level`
 /// (the strong threshold of the hysteresis), whose pieces smaller than `size_filter` allows are
-/// dropped first.
+/// dropped first. [`PipelineError::Cancelled`] when `stop` returns `true` (it is asked between the
+/// steps and during the hierarchy's walks).
 pub fn trace_branches(
     photo: &RgbImage,
     vesselness: &GrayF32,
     level: f32,
     size_filter: &SizeFilterOptions,
     options: &SkeletonOptions,
-) -> Traced {
+    stop: &dyn Fn() -> bool,
+) -> Result<Traced, PipelineError> {
+    let check = || if stop() { Err(PipelineError::Cancelled) } else { Ok(()) };
     let stride = vesselness.width() as usize;
     let mask =
         remove_small_components(&centreline::hysteresis_mask(vesselness, level, &options.centreline), size_filter);
@@ -94,10 +99,13 @@ pub fn trace_branches(
         *w = (2.0 * *w - 1.0).max(1.0);
     }
     let thin = centreline::thin(&mask);
+    check()?;
     let pruned = graph::prune_spurs(&thin, &width, &options.graph);
     let bridged = graph::bridge_gaps(&pruned, &options.graph);
     let graph = graph::build_graph(&bridged);
-    let traced = hierarchy::assemble_branches(&graph, &width, stride, &options.hierarchy);
+    check()?;
+    let traced = hierarchy::assemble_branches(&graph, &width, stride, &options.hierarchy, stop)
+        .ok_or(PipelineError::Cancelled)?;
 
     let ev = &options.evidence;
     let polylines: Vec<Vec<Point>> = traced
@@ -180,5 +188,5 @@ pub fn trace_branches(
         }
     }
     let counts = StructureCounts { tips: tips.len(), junctions: junctions.len() };
-    Traced { branches, counts, centreline: bridged, graph }
+    Ok(Traced { branches, counts, centreline: bridged, graph })
 }
