@@ -1,5 +1,5 @@
 //! Criterion benchmarks: each stage and the whole request path (decode → analysis → JSON and
-//! overlay PNG) for both presets, and `default` with `model=skeleton`, at 384×512, 1024×768 and
+//! overlay PNG) for both presets (`default` is the skeleton model), and `default` with `model=lines`, at 384×512, 1024×768 and
 //! 4000×3000, as pixels per second.
 //!
 //! Run: `cargo bench --bench pipeline` (HTML reports in target/criterion/). The photo is the
@@ -127,16 +127,16 @@ fn whole_request(c: &mut Criterion) {
                 })
             });
             if name == "default" {
-                // The skeleton model in the same request (DESIGN.md §5.4 budget: within 2× of the
-                // line model's `decode_analyze_json_png/default`).
-                let pairs = [("preset", params::RawValue::Text(name)), ("model", params::RawValue::Text("skeleton"))];
-                let skeleton = params::options_from_pairs(pairs).unwrap();
-                group.bench_function(BenchmarkId::new("decode_analyze_json_png", "default_skeleton"), |b| {
+                // The line model in the same request (DESIGN.md §5.4 budget: `default`, now the
+                // skeleton model, within 2× of `default_lines`).
+                let pairs = [("preset", params::RawValue::Text(name)), ("model", params::RawValue::Text("lines"))];
+                let lines = params::options_from_pairs(pairs).unwrap();
+                group.bench_function(BenchmarkId::new("decode_analyze_json_png", "default_lines"), |b| {
                     b.iter(|| {
                         let started = std::time::Instant::now();
                         let decoded =
                             decode_image(black_box(&bytes), &DecodeLimits { max_pixels: 40_000_000 }).unwrap();
-                        analyze_to_json(&decoded, &skeleton, started)
+                        analyze_to_json(&decoded, &lines, started)
                     })
                 });
             }

@@ -4,28 +4,35 @@
 //! written there, with the figure that justified it.
 
 use plantbranch::pipeline::Options;
+use plantbranch::pipeline::skeleton::SkeletonOptions;
+
+/// Every tunable: its name and how a value is written into [`SkeletonOptions`].
+type Setter = fn(&mut SkeletonOptions, f64);
+const TUNABLES: [(&str, Setter); 18] = [
+    ("skeleton.centreline.low_ratio", |s, v| s.centreline.low_ratio = v as f32),
+    ("skeleton.graph.spur_widths", |s, v| s.graph.spur_widths = v),
+    ("skeleton.graph.spur_min_px", |s, v| s.graph.spur_min_px = v),
+    ("skeleton.graph.bridge_px", |s, v| s.graph.bridge_px = v),
+    ("skeleton.graph.bridge_angle_deg", |s, v| s.graph.bridge_angle_deg = v),
+    ("skeleton.hierarchy.max_turn_deg", |s, v| s.hierarchy.max_turn_deg = v),
+    ("skeleton.hierarchy.width_weight_deg", |s, v| s.hierarchy.width_weight_deg = v),
+    ("skeleton.hierarchy.tangent_px", |s, v| s.hierarchy.tangent_px = v as usize),
+    ("skeleton.hierarchy.crossing_widths", |s, v| s.hierarchy.crossing_widths = v),
+    ("skeleton.hierarchy.crossing_turn_deg", |s, v| s.hierarchy.crossing_turn_deg = v),
+    ("skeleton.hierarchy.max_junction_px", |s, v| s.hierarchy.max_junction_px = v),
+    ("skeleton.evidence.straight_share", |s, v| s.evidence.straight_share = v),
+    ("skeleton.evidence.man_made_px", |s, v| s.evidence.man_made_px = v),
+    ("skeleton.evidence.min_plant_share", |s, v| s.evidence.min_plant_share = v),
+    ("skeleton.evidence.border_px", |s, v| s.evidence.border_px = v),
+    ("skeleton.evidence.min_branch_px", |s, v| s.evidence.min_branch_px = v),
+    ("skeleton.evidence.min_tree_px", |s, v| s.evidence.min_tree_px = v),
+    ("skeleton.evidence.max_edge_share", |s, v| s.evidence.max_edge_share = v),
+];
 
 /// Every tunable's name, for error messages.
-pub const NAMES: [&str; 18] = [
-    "skeleton.centreline.low_ratio",
-    "skeleton.graph.spur_widths",
-    "skeleton.graph.spur_min_px",
-    "skeleton.graph.bridge_px",
-    "skeleton.graph.bridge_angle_deg",
-    "skeleton.hierarchy.max_turn_deg",
-    "skeleton.hierarchy.width_weight_deg",
-    "skeleton.hierarchy.tangent_px",
-    "skeleton.hierarchy.crossing_widths",
-    "skeleton.hierarchy.crossing_turn_deg",
-    "skeleton.hierarchy.max_junction_px",
-    "skeleton.evidence.straight_share",
-    "skeleton.evidence.man_made_px",
-    "skeleton.evidence.min_plant_share",
-    "skeleton.evidence.border_px",
-    "skeleton.evidence.min_branch_px",
-    "skeleton.evidence.min_tree_px",
-    "skeleton.evidence.max_edge_share",
-];
+pub fn names() -> impl Iterator<Item = &'static str> {
+    TUNABLES.iter().map(|t| t.0)
+}
 
 /// Splits `items` (`KEY=VALUE`, `;`-separated) into the API overrides, returned as one string, and
 /// the tunables, applied to `options` by [`apply`] once the API ones are parsed.
@@ -54,32 +61,18 @@ pub fn options_with_tunables(items: &[&str]) -> Result<Options, String> {
     Ok(options)
 }
 
-/// Sets the tunable `key` of `options` to `value`.
+/// Sets the tunable `key` of `options` to `value` (`tangent_px` takes a whole number).
 pub fn apply(options: &mut Options, key: &str, value: &str) -> Result<(), String> {
-    let bad = || format!("`{key}={value}`: not a number");
-    let f = || value.parse::<f64>().map_err(|_| bad());
-    let s = &mut options.skeleton;
-    match key {
-        "skeleton.centreline.low_ratio" => s.centreline.low_ratio = f()? as f32,
-        "skeleton.graph.spur_widths" => s.graph.spur_widths = f()?,
-        "skeleton.graph.spur_min_px" => s.graph.spur_min_px = f()?,
-        "skeleton.graph.bridge_px" => s.graph.bridge_px = f()?,
-        "skeleton.graph.bridge_angle_deg" => s.graph.bridge_angle_deg = f()?,
-        "skeleton.hierarchy.max_turn_deg" => s.hierarchy.max_turn_deg = f()?,
-        "skeleton.hierarchy.width_weight_deg" => s.hierarchy.width_weight_deg = f()?,
-        "skeleton.hierarchy.tangent_px" => s.hierarchy.tangent_px = value.parse().map_err(|_| bad())?,
-        "skeleton.hierarchy.crossing_widths" => s.hierarchy.crossing_widths = f()?,
-        "skeleton.hierarchy.crossing_turn_deg" => s.hierarchy.crossing_turn_deg = f()?,
-        "skeleton.hierarchy.max_junction_px" => s.hierarchy.max_junction_px = f()?,
-        "skeleton.evidence.straight_share" => s.evidence.straight_share = f()?,
-        "skeleton.evidence.man_made_px" => s.evidence.man_made_px = f()?,
-        "skeleton.evidence.min_plant_share" => s.evidence.min_plant_share = f()?,
-        "skeleton.evidence.border_px" => s.evidence.border_px = f()?,
-        "skeleton.evidence.min_branch_px" => s.evidence.min_branch_px = f()?,
-        "skeleton.evidence.min_tree_px" => s.evidence.min_tree_px = f()?,
-        "skeleton.evidence.max_edge_share" => s.evidence.max_edge_share = f()?,
-        _ => return Err(format!("`{key}` is not a tunable; these are: {}", NAMES.join(", "))),
-    }
+    let Some((_, set)) = TUNABLES.iter().find(|t| t.0 == key) else {
+        return Err(format!("`{key}` is not a tunable; these are: {}", names().collect::<Vec<_>>().join(", ")));
+    };
+    let whole = key.ends_with("_px") && key.contains("tangent");
+    let v = value
+        .parse::<f64>()
+        .ok()
+        .filter(|v| v.is_finite() && (!whole || (v.fract() == 0.0 && *v >= 0.0)))
+        .ok_or_else(|| format!("`{key}={value}`: not a {}", if whole { "whole number" } else { "number" }))?;
+    set(&mut options.skeleton, v);
     Ok(())
 }
 
@@ -89,7 +82,7 @@ mod tests {
 
     #[test]
     fn every_named_tunable_is_set_and_others_are_refused() {
-        for name in NAMES {
+        for name in names() {
             let mut o = Options::preset(plantbranch::pipeline::Preset::Default);
             let before = o.skeleton;
             apply(&mut o, name, "7").unwrap();

@@ -92,8 +92,8 @@ pub struct AnalyzeParams {
     /// `paper` (the published method) or `default` (ours): the base values.
     #[schema(nullable = false, pattern = "^(paper|default)$")]
     preset: Option<String>,
-    /// `lines` (straight Hough segments, the default) or `skeleton` (traced curved branches with a
-    /// hierarchy).
+    /// `lines` (straight Hough segments) or `skeleton` (traced curved branches with a hierarchy);
+    /// without it, `skeleton` with preset `default` and `lines` with `paper`.
     #[schema(nullable = false, pattern = "^(lines|skeleton)$")]
     model: Option<String>,
     /// Frangi scales, 1–16 values, each in (0, 32] px.
@@ -187,7 +187,7 @@ pub struct AnalyzeQuery {
     /// `paper` or `default`: the base values.
     #[param(example = "paper")]
     preset: Option<String>,
-    /// `lines` (the default) or `skeleton`.
+    /// `lines` or `skeleton`; without it, `skeleton` with preset `default`, `lines` with `paper`.
     #[param(example = "skeleton")]
     model: Option<String>,
     /// Frangi scales, comma-separated: 1–16 values, each in (0, 32] px.

@@ -222,12 +222,11 @@ impl Options {
         options
     }
 
-    /// Preset `default` with its default model, the line model. README, accuracy section ("Which
-    /// model `default` uses"): the skeleton model scores far better over the scene families and
-    /// the real roots, but a grid of ridges (a mesh, a net) costs it seconds and gigabytes, so it
-    /// is not the default yet.
+    /// Preset `default`: the skeleton model ([`Options::preset_for`]); README, accuracy section:
+    /// over the five scene families and the real roots it finds 2–4× the branch length of the
+    /// line model at a third of its count error.
     pub fn default_preset() -> Options {
-        Options::preset_for(Preset::Default, Model::Lines)
+        Options::preset_for(Preset::Default, Model::Skeleton)
     }
 
     /// Preset `paper`: the published method (DESIGN.md §5.1).
