@@ -53,7 +53,7 @@ struct Side {
 
 /// How many times over its pixels a piece's trial walks (one from each tip, to choose the base)
 /// may walk it in all.
-const TRIAL_WALKS: usize = 16;
+pub const TRIAL_WALKS: usize = 16;
 
 /// One branch as a pixel path of the analysed image, base first.
 #[derive(Debug, Clone, PartialEq)]
@@ -145,8 +145,8 @@ struct Walker<'a> {
     stop: &'a dyn Fn() -> bool,
 }
 
-/// Steps of a walk between two calls of [`Walker::stop`].
-const STOP_CHECK_STEPS: usize = 1024;
+/// Steps of a walk between two calls of the `stop` closure given to [`assemble_branches`].
+pub const STOP_CHECK_STEPS: usize = 1024;
 
 impl Walker<'_> {
     /// Edge `e`'s pixels starting at the end where `from_side` says.
@@ -220,7 +220,8 @@ impl Walker<'_> {
             }
             let Some((_, c, c_side)) = best else { break };
             used.mark(c);
-            append_path(&mut path, self.oriented(c, c_side));
+            // The edge's first pixel is a pixel of the junction; so is the path's last.
+            path.extend(self.oriented(c, c_side).skip(1));
             work += self.graph.edges[c].pixels.len();
             (e, side) = (c, c_side);
         }
