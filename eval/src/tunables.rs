@@ -66,7 +66,7 @@ pub fn apply(options: &mut Options, key: &str, value: &str) -> Result<(), String
     let Some((_, set)) = TUNABLES.iter().find(|t| t.0 == key) else {
         return Err(format!("`{key}` is not a tunable; these are: {}", names().collect::<Vec<_>>().join(", ")));
     };
-    let whole = key.ends_with("_px") && key.contains("tangent");
+    let whole = key == "skeleton.hierarchy.tangent_px";
     let v = value
         .parse::<f64>()
         .ok()

@@ -421,8 +421,8 @@ pub fn assemble_branches(
                 return None;
             }
             let (pixels, others) = match seed {
-                Seed::Edge(edge) if !used.used[edge.0] => walker.walk(edge, &mut used, true, usize::MAX),
-                Seed::Through { first, second, between } if !used.used[first.0] && !used.used[second.0] => {
+                Seed::Edge(edge) if !used.is_used(edge.0) => walker.walk(edge, &mut used, true, usize::MAX),
+                Seed::Through { first, second, between } if !used.is_used(first.0) && !used.is_used(second.0) => {
                     // Both halves walked outward from the crossing; the thicker end is the base.
                     let (one, mut others) = walker.walk(first, &mut used, true, usize::MAX);
                     let (two, more) = walker.walk(second, &mut used, true, usize::MAX);
@@ -440,7 +440,7 @@ pub fn assemble_branches(
                 }
                 Seed::Through { first, second, .. } => {
                     // One half already belongs to another branch: the other starts its own.
-                    match [first, second].into_iter().find(|e| !used.used[e.0]) {
+                    match [first, second].into_iter().find(|e| !used.is_used(e.0)) {
                         Some(edge) => walker.walk(edge, &mut used, true, usize::MAX),
                         None => continue,
                     }
