@@ -16,6 +16,10 @@
 //! - [`startup`]: `Application::build` → `port` → `run_until_stopped`; graceful shutdown.
 //! - [`telemetry`]: request logs (`tracing`, text or JSON) and Prometheus metrics.
 //!
+//! The last six are feature `service` (default); without it (`default-features = false`, as the
+//! fuzz targets build it) the library is `pipeline`, `params` and `npy`, and none of the service's
+//! dependencies (tokio, axum, tower, hyper, utoipa, clap, tracing, metrics) is compiled.
+//!
 //! The evaluation harness (synthetic scenes, scorers, real roots) is the workspace crate
 //! `plantbranch-eval` (`eval/`), not part of this library.
 
@@ -29,14 +33,20 @@
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
+#[cfg(feature = "service")]
 pub mod cli;
+#[cfg(feature = "service")]
 pub mod config;
+#[cfg(feature = "service")]
 pub mod http;
 pub mod npy;
 pub mod params;
 pub mod pipeline;
+#[cfg(feature = "service")]
 pub mod report;
+#[cfg(feature = "service")]
 pub mod startup;
+#[cfg(feature = "service")]
 pub mod telemetry;
 #[doc(hidden)]
 pub mod test_noise;
