@@ -176,7 +176,8 @@ fn apply(o: &mut Options, key: &str, v: &RawValue) -> Result<(), PipelineError> 
                 Some("dark") => RidgePolarity::Dark,
                 Some("bright") => RidgePolarity::Bright,
                 Some("both") => RidgePolarity::Both,
-                _ => return Err(PipelineError::invalid(key, v.shown(), "`dark`, `bright` or `both`")),
+                Some("auto") => RidgePolarity::Auto,
+                _ => return Err(PipelineError::invalid(key, v.shown(), "`dark`, `bright`, `both` or `auto`")),
             }
         }
         "threshold" => {

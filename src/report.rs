@@ -24,7 +24,7 @@ use crate::pipeline::{Analysis, Options};
                   "polyline": [[120.0, 40.5], [152.3, 190.0]], "path_length_px": 152.9, "width_px": null,
                   "order": null, "parent": null}],
     "structure": {"tips": 2, "junctions": 0, "total_length_px": 152.9, "count_by_order": []},
-    "image": {"width": 384, "height": 512, "orientation_applied": 1},
+    "image": {"width": 384, "height": 512, "orientation_applied": 1, "ridges": "dark"},
     "params": {"preset": "default"},
     "timings_ms": {"decode": 0.8, "vesselness": 2.4, "threshold": 0.1, "size_filter": 0.2, "hough": 0.6,
                    "branches": 0.05, "overlay": 1.3, "total": 5.5}
@@ -112,6 +112,10 @@ pub struct ImageReport {
     /// Height of the downscaled copy analysed, if any.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub analysed_height: Option<u32>,
+    /// The ridge polarity analysed, `dark`, `bright` or `both`: the parameter `ridges`, or with
+    /// `ridges=auto` the one chosen for this photo.
+    #[schema(pattern = "^(dark|bright|both)$")]
+    pub ridges: &'static str,
 }
 
 /// Milliseconds per stage.
@@ -205,6 +209,7 @@ pub fn build_report(
             orientation_applied: orientation,
             analysed_width: downscaled.then_some(analysis.analysed_width),
             analysed_height: downscaled.then_some(analysis.analysed_height),
+            ridges: analysis.polarity.as_str(),
         },
         params: params::echo(options),
         timings_ms: TimingsReport {
@@ -245,6 +250,7 @@ mod tests {
             height: 30,
             analysed_width: 40,
             analysed_height: 30,
+            polarity: crate::pipeline::definitions::RidgePolarity::Dark,
             structure: Default::default(),
             timings: StageTimings::default(),
             overlay: None,

@@ -101,6 +101,32 @@ fn a_y_is_two_branches_the_second_grows_from_the_first() {
     assert_eq!((analysis.structure.tips, analysis.structure.junctions), (3, 1));
 }
 
+/// `ridges=auto` analyses a photo as dark or bright ridges, whichever finds the longer branches: the
+/// Y in bark on the sky is dark, the same Y as white roots on dark blotting paper is bright, and
+/// each gives what its own polarity gives. (The white Y's stem and its straighter arm are dropped as
+/// man-made — long, straight and not plant-coloured — so its one branch is the bent arm.)
+#[test]
+fn auto_ridges_take_the_polarity_of_the_plant() {
+    let with = |ridges: &str| {
+        options_from_pairs([("model", RawValue::Text("skeleton")), ("ridges", RawValue::Text(ridges))]).unwrap()
+    };
+    let bark = y_scene(1.0);
+    let mut roots = bark.clone();
+    for p in roots.pixels_mut() {
+        *p = if *p == BARK { Rgb([236, 232, 222]) } else { Rgb([52, 58, 70]) };
+    }
+    for (photo, expected, wrong) in [(&bark, "dark", "bright"), (&roots, "bright", "dark")] {
+        let auto = analyze(photo, &with("auto")).unwrap();
+        assert_eq!(auto.polarity.as_str(), expected);
+        assert!(!auto.branches.is_empty());
+        let own = analyze(photo, &with(expected)).unwrap();
+        assert_eq!(format!("{:?}", auto.branches), format!("{:?}", own.branches));
+        let other = analyze(photo, &with(wrong)).unwrap();
+        let length = |a: &Analysis| a.branches.iter().map(|b| b.path_length_px()).sum::<f64>();
+        assert!(length(&other) < length(&auto), "{wrong}: {:#?}", other.branches);
+    }
+}
+
 #[test]
 fn a_wire_on_a_post_is_not_a_plant() {
     let mut photo = RgbImage::from_pixel(384, 512, SKY);

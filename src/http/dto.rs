@@ -105,8 +105,9 @@ pub struct AnalyzeParams {
     /// Structure sensitivity, `auto` or a number > 0 (grey levels 0–255).
     #[schema(nullable = false)]
     c: Option<KeywordOrNumber>,
-    /// Ridge polarity: `dark`, `bright` or `both` (each pixel keeps the stronger).
-    #[schema(nullable = false, pattern = "^(dark|bright|both)$")]
+    /// Ridge polarity: `dark`, `bright`, `both` (each pixel keeps the stronger) or `auto` (`dark` or
+    /// `bright`, whichever finds the longer branches in this photo; `image.ridges` says which).
+    #[schema(nullable = false, pattern = "^(dark|bright|both|auto)$")]
     ridges: Option<String>,
     /// Binarisation: `otsu` or a number in [0, 1].
     #[schema(nullable = false)]
@@ -198,7 +199,7 @@ pub struct AnalyzeQuery {
     /// Structure sensitivity: `auto` or a number > 0.
     #[param(example = "auto")]
     c: Option<String>,
-    /// `dark`, `bright` or `both`.
+    /// `dark`, `bright`, `both` or `auto`.
     ridges: Option<String>,
     /// `otsu` or a number in [0, 1].
     threshold: Option<String>,

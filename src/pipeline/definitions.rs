@@ -30,15 +30,20 @@ pub enum RidgePolarity {
     /// Either: each pixel keeps the stronger of the two (a white-painted trunk on dark ground and
     /// dark twigs on a bright sky in one photo).
     Both,
+    /// One of `Dark` and `Bright`, chosen per photo by [`crate::pipeline::analyze`]: the one whose
+    /// branches are the longer in total (white roots on dark paper, dark twigs on a bright sky).
+    /// The vesselness filter alone, given `Auto`, responds to both, as with `Both`.
+    Auto,
 }
 
 impl RidgePolarity {
-    /// The parameter spelling: `dark` or `bright`.
+    /// The parameter spelling: `dark`, `bright`, `both` or `auto`.
     pub fn as_str(self) -> &'static str {
         match self {
             RidgePolarity::Dark => "dark",
             RidgePolarity::Bright => "bright",
             RidgePolarity::Both => "both",
+            RidgePolarity::Auto => "auto",
         }
     }
 }

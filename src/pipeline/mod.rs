@@ -450,6 +450,9 @@ pub struct Analysis {
     pub analysed_width: u32,
     /// See `analysed_width`.
     pub analysed_height: u32,
+    /// The ridge polarity analysed: `options.frangi.polarity`, or with [`RidgePolarity::Auto`]
+    /// the one chosen.
+    pub polarity: RidgePolarity,
     /// Tips and junctions of the branches found (the line model: two free ends a segment, no
     /// junctions).
     pub structure: StructureCounts,
@@ -516,54 +519,33 @@ fn analyze_in_frame(
     // Under `StageCapture::Discard` each plane is dropped once the next stage has read it, so that
     // a large photo's peak is the Frangi stage's (photo, grey, vesselness), not every plane at once.
     let keep = control.capture == StageCapture::Keep;
-    let gray = gray::rgb_to_gray(analysed);
-    let vesselness = vesselness::frangi(&gray, &options.frangi);
-    let gray = keep.then_some(gray);
-    timings.vesselness = t.elapsed();
-    check()?;
-
-    let t = Instant::now();
-    let level = threshold::threshold_level(&vesselness, options.threshold);
-    let mask = threshold::binarize(&vesselness, level);
-    // The skeleton model reads the vesselness again after the size filter.
-    let (vesselness, vesselness_for_skeleton) = match (keep, options.model) {
-        (true, _) => (Some(vesselness), None),
-        (false, Model::Skeleton) => (None, Some(vesselness)),
-        (false, Model::Lines) => (None, None),
+    let mut gray = Some(gray::rgb_to_gray(analysed));
+    // `ridges=auto`: a pass with each polarity, and the one whose branches are the longer in total
+    // (ties: dark, the paper's).
+    let polarities: &[RidgePolarity] = match options.frangi.polarity {
+        RidgePolarity::Auto => &[RidgePolarity::Dark, RidgePolarity::Bright],
+        one => &[one][..],
     };
-    timings.threshold = t.elapsed();
-
-    let t = Instant::now();
-    let filtered = components::remove_small_components(&mask, &options.size_filter);
-    let mask = keep.then_some(mask);
-    timings.size_filter = t.elapsed();
-    check()?;
+    let mut best: Option<Run> = None;
+    let mut t = t;
+    for (i, &polarity) in polarities.iter().enumerate() {
+        let frangi = vesselness::FrangiOptions { polarity, ..options.frangi.clone() };
+        let vesselness = vesselness::frangi(gray.as_ref().expect("kept until the last pass"), &frangi);
+        if i + 1 == polarities.len() && !keep {
+            gray = None;
+        }
+        timings.vesselness += t.elapsed();
+        check()?;
+        let run = find_in_vesselness(analysed, vesselness, polarity, options, control, &mut timings)?;
+        if best.as_ref().is_none_or(|b| run.found.total_length() > b.found.total_length()) {
+            best = Some(run);
+        }
+        t = Instant::now();
+    }
+    let Run { polarity, level, vesselness, mask, filtered, found } = best.expect("at least one polarity");
 
     let (sx, sy) = (f64::from(width) / f64::from(aw), f64::from(height) / f64::from(ah));
     let to_photo = |p: Point| Point::new((p.x + 0.5) * sx - 0.5, (p.y + 0.5) * sy - 0.5);
-    let found = match options.model {
-        Model::Lines => find_lines(analysed, &filtered, options, control, &mut timings)?,
-        Model::Skeleton => {
-            let t = Instant::now();
-            let v = vesselness.as_ref().or(vesselness_for_skeleton.as_ref()).expect("kept for the skeleton model");
-            // Its lengths are pixels of a copy whose longest side is ANALYSIS_SIDE_PX: a smaller
-            // photo, or a full-resolution analysis, gets them in proportion.
-            let long_side = f64::from(aw.max(ah)) / f64::from(ANALYSIS_SIDE_PX);
-            let skeleton_options = options.skeleton.scaled(long_side);
-            let stop = || control.cancel.is_some_and(|flag| flag.load(Ordering::Relaxed));
-            let traced = skeleton::trace_branches(analysed, v, level, &options.size_filter, &skeleton_options, &stop)?;
-            timings.branches = t.elapsed();
-            Found {
-                branches: traced.branches,
-                structure: traced.counts,
-                accumulator: None,
-                segments: Vec::new(),
-                centreline: Some(traced.centreline),
-                graph: Some(traced.graph),
-            }
-        }
-    };
-    drop(vesselness_for_skeleton);
     let t = Instant::now();
     let branches: Vec<Branch> = if (aw, ah) != (width, height) {
         found.branches.iter().map(|b| b.mapped(to_photo)).collect()
@@ -579,8 +561,8 @@ fn analyze_in_frame(
     };
     timings.overlay = t.elapsed();
 
-    let stages = match (gray, vesselness, mask) {
-        (Some(gray), Some(vesselness), Some(mask)) => Some(Box::new(Stages {
+    let stages = match (gray, vesselness, mask, filtered) {
+        (Some(gray), Some(vesselness), Some(mask), Some(filtered)) => Some(Box::new(Stages {
             gray,
             vesselness,
             threshold_level: level,
@@ -600,11 +582,83 @@ fn analyze_in_frame(
         height,
         analysed_width: aw,
         analysed_height: ah,
+        polarity,
         structure,
         timings,
         overlay,
         stages,
     })
+}
+
+/// One polarity's pass from the grey levels to the branches ([`find_in_gray`]).
+struct Run {
+    polarity: RidgePolarity,
+    level: f32,
+    /// Kept under [`StageCapture::Keep`] only, as are `mask` and `filtered`.
+    vesselness: Option<GrayF32>,
+    mask: Option<Mask>,
+    filtered: Option<Mask>,
+    found: Found,
+}
+
+/// Binarisation, size filter and the model's branches from the `vesselness` of one `polarity`,
+/// in the analysed frame.
+fn find_in_vesselness(
+    analysed: &RgbImage,
+    vesselness: GrayF32,
+    polarity: RidgePolarity,
+    options: &Options,
+    control: &Control,
+    timings: &mut StageTimings,
+) -> Result<Run, PipelineError> {
+    let check = || match control.cancel {
+        Some(flag) if flag.load(Ordering::Relaxed) => Err(PipelineError::Cancelled),
+        _ => Ok(()),
+    };
+    let (aw, ah) = analysed.dimensions();
+    let keep = control.capture == StageCapture::Keep;
+    let t = Instant::now();
+    let level = threshold::threshold_level(&vesselness, options.threshold);
+    let mask = threshold::binarize(&vesselness, level);
+    // The skeleton model reads the vesselness again after the size filter.
+    let (vesselness, vesselness_for_skeleton) = match (keep, options.model) {
+        (true, _) => (Some(vesselness), None),
+        (false, Model::Skeleton) => (None, Some(vesselness)),
+        (false, Model::Lines) => (None, None),
+    };
+    timings.threshold += t.elapsed();
+
+    let t = Instant::now();
+    let filtered = components::remove_small_components(&mask, &options.size_filter);
+    let mask = keep.then_some(mask);
+    timings.size_filter += t.elapsed();
+    check()?;
+
+    let found = match options.model {
+        Model::Lines => find_lines(analysed, &filtered, options, control, timings)?,
+        Model::Skeleton => {
+            let t = Instant::now();
+            let v = vesselness.as_ref().or(vesselness_for_skeleton.as_ref()).expect("kept for the skeleton model");
+            // Its lengths are pixels of a copy whose longest side is ANALYSIS_SIDE_PX: a smaller
+            // photo, or a full-resolution analysis, gets them in proportion.
+            let long_side = f64::from(aw.max(ah)) / f64::from(ANALYSIS_SIDE_PX);
+            let skeleton_options = options.skeleton.scaled(long_side);
+            let stop = || control.cancel.is_some_and(|flag| flag.load(Ordering::Relaxed));
+            let traced = skeleton::trace_branches(analysed, v, level, &options.size_filter, &skeleton_options, &stop)?;
+            timings.branches += t.elapsed();
+            Found {
+                branches: traced.branches,
+                structure: traced.counts,
+                accumulator: None,
+                segments: Vec::new(),
+                centreline: keep.then_some(traced.centreline),
+                graph: keep.then_some(traced.graph),
+            }
+        }
+    };
+    // Under `StageCapture::Discard` a pass keeps only its branches: with `ridges=auto` the first
+    // is held while the second runs.
+    Ok(Run { polarity, level, vesselness, mask, filtered: keep.then_some(filtered), found })
 }
 
 /// The branches a model found, in the analysed frame, and what it leaves for the stage dump.
@@ -615,6 +669,13 @@ struct Found {
     segments: Vec<HoughSegment>,
     centreline: Option<Mask>,
     graph: Option<SkeletonGraph>,
+}
+
+impl Found {
+    /// The branches' summed path length, pixels of the analysed frame.
+    fn total_length(&self) -> f64 {
+        self.branches.iter().map(Branch::path_length_px).sum()
+    }
 }
 
 /// The line model: Hough transform, line search, grouping, and the colour and tree evidence.
@@ -639,7 +700,7 @@ fn find_lines(
             progressive::progressive_segments(filtered, &accumulator, &options.segments, &progressive, &stop)
         }
     };
-    timings.hough = t.elapsed();
+    timings.hough += t.elapsed();
     match control.cancel {
         Some(flag) if flag.load(Ordering::Relaxed) => return Err(PipelineError::Cancelled),
         _ => {}
@@ -655,7 +716,7 @@ fn find_lines(
     if kept.len() < found.len() {
         found = kept.iter().map(|&i| found[i].clone()).collect();
     }
-    timings.branches = t.elapsed();
+    timings.branches += t.elapsed();
     let structure = StructureCounts { tips: 2 * found.len(), junctions: 0 };
     let keep = control.capture == StageCapture::Keep;
     Ok(Found {

@@ -118,11 +118,12 @@ fn frangi_impl(image: &GrayF32, options: &FrangiOptions, execution: Execution, c
     };
 
     // Rejected where sign·λb < 0: λb < 0 for dark ridges, λb > 0 for bright ones; with both, never
-    // (at each pixel and scale only one polarity responds, so this is the larger of the two).
+    // (at each pixel and scale only one polarity responds, so this is the larger of the two). `Auto`
+    // is resolved by the pipeline, which runs this with each polarity; here it is `Both`.
     let sign = match options.polarity {
         RidgePolarity::Dark => 1.0,
         RidgePolarity::Bright => -1.0,
-        RidgePolarity::Both => 0.0,
+        RidgePolarity::Both | RidgePolarity::Auto => 0.0,
     };
     let blobness = Blobness { inv_two_beta_sq: 1.0 / (2.0 * options.beta * options.beta), sign };
     let measure = |c: f32| Measure { blobness, inv_two_c_sq: 1.0 / (2.0 * c * c) };
