@@ -18,7 +18,8 @@
 //!
 //! The last six are feature `service` (default); without it (`default-features = false`, as the
 //! fuzz targets build it) the library is `pipeline`, `params` and `npy`, and none of the service's
-//! dependencies (tokio, axum, tower, hyper, utoipa, clap, tracing, metrics) is compiled.
+//! dependencies (tokio, axum, tower, hyper, utoipa, clap, tracing, metrics, serde's derive) is
+//! compiled.
 //!
 //! The evaluation harness (synthetic scenes, scorers, real roots) is the workspace crate
 //! `plantbranch-eval` (`eval/`), not part of this library.

@@ -372,7 +372,7 @@ fn in_range(name: &str, v: f64, lo: f64, hi: f64) -> Result<(), PipelineError> {
     if v >= lo && v <= hi { Ok(()) } else { Err(PipelineError::invalid(name, v, &format!("a number in [{lo}, {hi}]"))) }
 }
 
-/// Wall-clock time spent in each stage.
+/// Wall-clock time spent in each stage (with `ridges=auto`, summed over its two passes).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct StageTimings {
     /// Downscaling and grey conversion plus the vesselness filter.
@@ -517,11 +517,12 @@ fn analyze_in_frame(
         check_accumulator_size(aw, ah, &options.hough, options.line_search)?;
     }
     // Under `StageCapture::Discard` each plane is dropped once the next stage has read it, so that
-    // a large photo's peak is the Frangi stage's (photo, grey, vesselness), not every plane at once.
+    // a large photo's peak is the Frangi stage's (photo, grey, vesselness), not every plane at once
+    // (with `ridges=auto` the second pass makes the grey again rather than hold it through the first).
     let keep = control.capture == StageCapture::Keep;
     let mut gray = Some(gray::rgb_to_gray(analysed));
     // `ridges=auto`: a pass with each polarity, and the one whose branches are the longer in total
-    // (ties: dark, the paper's).
+    // (ties: dark, the paper's). Its stage times are the sums over both passes.
     let polarities: &[RidgePolarity] = match options.frangi.polarity {
         RidgePolarity::Auto => &[RidgePolarity::Dark, RidgePolarity::Bright],
         one => &[one][..],
@@ -529,10 +530,15 @@ fn analyze_in_frame(
     let mut best: Option<Run> = None;
     let mut t = t;
     for (i, &polarity) in polarities.iter().enumerate() {
+        if i > 0 {
+            check()?;
+            t = Instant::now();
+        }
+        let g = gray.take().unwrap_or_else(|| gray::rgb_to_gray(analysed));
         let frangi = vesselness::FrangiOptions { polarity, ..options.frangi.clone() };
-        let vesselness = vesselness::frangi(gray.as_ref().expect("kept until the last pass"), &frangi);
-        if i + 1 == polarities.len() && !keep {
-            gray = None;
+        let vesselness = vesselness::frangi(&g, &frangi);
+        if keep {
+            gray = Some(g);
         }
         timings.vesselness += t.elapsed();
         check()?;
@@ -540,7 +546,6 @@ fn analyze_in_frame(
         if best.as_ref().is_none_or(|b| run.found.total_length() > b.found.total_length()) {
             best = Some(run);
         }
-        t = Instant::now();
     }
     let Run { polarity, level, vesselness, mask, filtered, found } = best.expect("at least one polarity");
 
@@ -590,7 +595,7 @@ fn analyze_in_frame(
     })
 }
 
-/// One polarity's pass from the grey levels to the branches ([`find_in_gray`]).
+/// One polarity's pass from the vesselness to the branches ([`find_in_vesselness`]).
 struct Run {
     polarity: RidgePolarity,
     level: f32,
@@ -657,7 +662,7 @@ fn find_in_vesselness(
         }
     };
     // Under `StageCapture::Discard` a pass keeps only its branches: with `ridges=auto` the first
-    // is held while the second runs.
+    // is held while the second runs (under `Keep`, its planes too: the stage dump's price).
     Ok(Run { polarity, level, vesselness, mask, filtered: keep.then_some(filtered), found })
 }
 
