@@ -118,13 +118,19 @@ pub fn build_graph(centreline: &Mask) -> SkeletonGraph {
     let r = Raster { w, h, px: centreline.as_raw() };
     let idx = |x: i64, y: i64| (y * w + x) as usize;
     let n = (w * h) as usize;
+    // The centreline's pixels in raster order: a few percent of the image, so every later scan
+    // visits only them (this is built five times an analysis: three spur prunings, the bridging,
+    // the graph itself).
+    let on: Vec<(i64, i64)> = centreline
+        .as_raw()
+        .iter()
+        .enumerate()
+        .filter(|&(_, &v)| v != 0)
+        .map(|(i, _)| ((i as i64) % w, (i as i64) / w))
+        .collect();
     let mut degree = vec![0u8; n];
-    for y in 0..h {
-        for x in 0..w {
-            if r.on(x, y) {
-                degree[idx(x, y)] = r.neighbours(x, y).count() as u8;
-            }
-        }
+    for &(x, y) in &on {
+        degree[idx(x, y)] = r.neighbours(x, y).count() as u8;
     }
     // u32, not usize: at 40 MP this map is the graph's largest allocation.
     const NONE: u32 = u32::MAX;
@@ -136,34 +142,32 @@ pub fn build_graph(centreline: &Mask) -> SkeletonGraph {
         nodes.push(Node { position: Point::new(sx / k, sy / k), kind, pixels });
         nodes.len() - 1
     };
-    for y in 0..h {
-        for x in 0..w {
-            let i = idx(x, y);
-            if !r.on(x, y) || degree[i] == 2 || node_of[i] != NONE {
-                continue;
-            }
-            if degree[i] <= 1 {
-                let id = new_node(&mut nodes, vec![[x as u32, y as u32]], NodeKind::Tip);
-                node_of[i] = id as u32;
-                continue;
-            }
-            // A cluster of junction pixels.
-            let id = nodes.len() as u32;
-            let mut pixels = Vec::new();
-            let mut stack = vec![(x, y)];
-            node_of[i] = id;
-            while let Some((cx, cy)) = stack.pop() {
-                pixels.push([cx as u32, cy as u32]);
-                for (nx, ny) in r.neighbours(cx, cy) {
-                    let j = idx(nx, ny);
-                    if degree[j] >= 3 && node_of[j] == NONE {
-                        node_of[j] = id;
-                        stack.push((nx, ny));
-                    }
+    for &(x, y) in &on {
+        let i = idx(x, y);
+        if degree[i] == 2 || node_of[i] != NONE {
+            continue;
+        }
+        if degree[i] <= 1 {
+            let id = new_node(&mut nodes, vec![[x as u32, y as u32]], NodeKind::Tip);
+            node_of[i] = id as u32;
+            continue;
+        }
+        // A cluster of junction pixels.
+        let id = nodes.len() as u32;
+        let mut pixels = Vec::new();
+        let mut stack = vec![(x, y)];
+        node_of[i] = id;
+        while let Some((cx, cy)) = stack.pop() {
+            pixels.push([cx as u32, cy as u32]);
+            for (nx, ny) in r.neighbours(cx, cy) {
+                let j = idx(nx, ny);
+                if degree[j] >= 3 && node_of[j] == NONE {
+                    node_of[j] = id;
+                    stack.push((nx, ny));
                 }
             }
-            new_node(&mut nodes, pixels, NodeKind::Junction);
         }
+        new_node(&mut nodes, pixels, NodeKind::Junction);
     }
 
     let mut visited = vec![false; n];
@@ -210,20 +214,18 @@ pub fn build_graph(centreline: &Mask) -> SkeletonGraph {
         }
     }
     // Closed loops: every pixel has two neighbours and none was reached from a node.
-    for y in 0..h {
-        for x in 0..w {
-            let i = idx(x, y);
-            if !r.on(x, y) || visited[i] || node_of[i] != NONE {
-                continue;
-            }
-            let id = new_node(&mut nodes, vec![[x as u32, y as u32]], NodeKind::Loop);
-            node_of[i] = id as u32;
-            visited[i] = true;
-            if let Some(first) = r.neighbours(x, y).next()
-                && let Some(edge) = trace(id, (x, y), first, &mut visited, &node_of)
-            {
-                edges.push(edge);
-            }
+    for &(x, y) in &on {
+        let i = idx(x, y);
+        if visited[i] || node_of[i] != NONE {
+            continue;
+        }
+        let id = new_node(&mut nodes, vec![[x as u32, y as u32]], NodeKind::Loop);
+        node_of[i] = id as u32;
+        visited[i] = true;
+        if let Some(first) = r.neighbours(x, y).next()
+            && let Some(edge) = trace(id, (x, y), first, &mut visited, &node_of)
+        {
+            edges.push(edge);
         }
     }
     SkeletonGraph { nodes, edges }
