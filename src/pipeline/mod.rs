@@ -437,6 +437,18 @@ impl Default for Control<'_> {
     }
 }
 
+impl Control<'_> {
+    /// Whether the cancel flag is set.
+    fn cancelled(&self) -> bool {
+        self.cancel.is_some_and(|flag| flag.load(Ordering::Relaxed))
+    }
+
+    /// [`PipelineError::Cancelled`] once the cancel flag is set: the check between stages.
+    fn check(&self) -> Result<(), PipelineError> {
+        if self.cancelled() { Err(PipelineError::Cancelled) } else { Ok(()) }
+    }
+}
+
 /// The result of [`analyze`].
 #[derive(Debug, Clone)]
 pub struct Analysis {
@@ -503,10 +515,6 @@ fn analyze_in_frame(
     if width == 0 || height == 0 || photo.width() == 0 || photo.height() == 0 {
         return Err(PipelineError::TooSmall { width, height, min_side: 1 });
     }
-    let check = || match control.cancel {
-        Some(flag) if flag.load(Ordering::Relaxed) => Err(PipelineError::Cancelled),
-        _ => Ok(()),
-    };
     let mut timings = StageTimings::default();
 
     let t = Instant::now();
@@ -531,7 +539,7 @@ fn analyze_in_frame(
     let mut t = t;
     for (i, &polarity) in polarities.iter().enumerate() {
         if i > 0 {
-            check()?;
+            control.check()?;
             t = Instant::now();
         }
         let g = gray.take().unwrap_or_else(|| gray::rgb_to_gray(analysed));
@@ -541,7 +549,7 @@ fn analyze_in_frame(
             gray = Some(g);
         }
         timings.vesselness += t.elapsed();
-        check()?;
+        control.check()?;
         let run = find_in_vesselness(analysed, vesselness, polarity, options, control, &mut timings)?;
         if best.as_ref().is_none_or(|b| run.found.total_length() > b.found.total_length()) {
             best = Some(run);
@@ -616,10 +624,6 @@ fn find_in_vesselness(
     control: &Control,
     timings: &mut StageTimings,
 ) -> Result<Run, PipelineError> {
-    let check = || match control.cancel {
-        Some(flag) if flag.load(Ordering::Relaxed) => Err(PipelineError::Cancelled),
-        _ => Ok(()),
-    };
     let (aw, ah) = analysed.dimensions();
     let keep = control.capture == StageCapture::Keep;
     let t = Instant::now();
@@ -637,7 +641,7 @@ fn find_in_vesselness(
     let filtered = components::remove_small_components(&mask, &options.size_filter);
     let mask = keep.then_some(mask);
     timings.size_filter += t.elapsed();
-    check()?;
+    control.check()?;
 
     let found = match options.model {
         Model::Lines => find_lines(analysed, &filtered, options, control, timings)?,
@@ -648,7 +652,7 @@ fn find_in_vesselness(
             // photo, or a full-resolution analysis, gets them in proportion.
             let long_side = f64::from(aw.max(ah)) / f64::from(ANALYSIS_SIDE_PX);
             let skeleton_options = options.skeleton.scaled(long_side);
-            let stop = || control.cancel.is_some_and(|flag| flag.load(Ordering::Relaxed));
+            let stop = || control.cancelled();
             let traced = skeleton::trace_branches(analysed, v, level, &options.size_filter, &skeleton_options, &stop)?;
             timings.branches += t.elapsed();
             Found {
@@ -701,15 +705,12 @@ fn find_lines(
         }
         LineSearch::Progressive => {
             let progressive = ProgressiveOptions { max_lines: options.peaks.num_peaks, ..options.progressive };
-            let stop = || control.cancel.is_some_and(|flag| flag.load(Ordering::Relaxed));
+            let stop = || control.cancelled();
             progressive::progressive_segments(filtered, &accumulator, &options.segments, &progressive, &stop)
         }
     };
     timings.hough += t.elapsed();
-    match control.cancel {
-        Some(flag) if flag.load(Ordering::Relaxed) => return Err(PipelineError::Cancelled),
-        _ => {}
-    }
+    control.check()?;
 
     let t = Instant::now();
     let mut found: Vec<Branch> =
