@@ -103,8 +103,8 @@ fn a_y_is_two_branches_the_second_grows_from_the_first() {
 
 /// `ridges=auto` analyses a photo as dark or bright ridges, whichever finds the longer branches: the
 /// Y in bark on the sky is dark, the same Y as white roots on dark blotting paper is bright, and
-/// each gives what its own polarity gives. (The white Y's stem and its straighter arm are dropped as
-/// man-made — long, straight and not plant-coloured — so its one branch is the bent arm.)
+/// each gives what its own polarity gives: the Y's two branches (the white stem, long, straight and
+/// not plant-coloured, stays: a pale path inside the photo is not judged by its colour).
 #[test]
 fn auto_ridges_take_the_polarity_of_the_plant() {
     let with = |ridges: &str| {
@@ -118,7 +118,7 @@ fn auto_ridges_take_the_polarity_of_the_plant() {
     for (photo, expected, wrong) in [(&bark, "dark", "bright"), (&roots, "bright", "dark")] {
         let auto = analyze(photo, &with("auto")).unwrap();
         assert_eq!(auto.polarity.as_str(), expected);
-        assert!(!auto.branches.is_empty());
+        assert_y(&auto, 1.0);
         let own = analyze(photo, &with(expected)).unwrap();
         assert_eq!(format!("{:?}", auto.branches), format!("{:?}", own.branches));
         let other = analyze(photo, &with(wrong)).unwrap();

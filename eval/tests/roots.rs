@@ -87,11 +87,12 @@ fn the_default_preset_stays_above_its_floors_on_the_fixture_roots() {
 }
 
 /// Floors for `model=skeleton;ridges=bright` on the three photos: means over them, a little under
-/// what was measured when they were last set (recall 0.948, precision 0.794, |count error| 1.00,
-/// with crossing roots paired and the clutter bounds of 2026-12-17; before: 0.947, 0.768, 1.33).
-const SKELETON_MIN_LENGTH_RECALL: f64 = 0.88;
-const SKELETON_MIN_LENGTH_PRECISION: f64 = 0.74;
-const SKELETON_MAX_MEAN_ABS_COUNT_ERROR: f64 = 2.5;
+/// what was measured when they were last set (recall 0.974, precision 0.807, |count error| 1.00,
+/// once pale paths inside the photo were no longer judged by colour; before: 0.948, 0.794, 1.00,
+/// and 0.947, 0.768, 1.33 before crossing roots were paired).
+const SKELETON_MIN_LENGTH_RECALL: f64 = 0.92;
+const SKELETON_MIN_LENGTH_PRECISION: f64 = 0.76;
+const SKELETON_MAX_MEAN_ABS_COUNT_ERROR: f64 = 2.0;
 
 #[test]
 fn the_skeleton_model_traces_the_fixture_roots() {

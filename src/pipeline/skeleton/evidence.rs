@@ -9,6 +9,15 @@
 //! rail bending into the floor) (a grey pole, a white frame; bark and stems are
 //! green to brown, [`crate::pipeline::colour`]). Pieces with little centreline in all are clutter.
 //!
+//! The colour rules do not judge a pale path that lies inside the photo. A path brighter than both
+//! its sides ([`is_pale_ridge`]) is pale, and pale has no hue to judge: white and cream roots on
+//! paper, a trunk painted white, bleached or sunlit stems against shade are all "not
+//! plant-coloured" by the hue test. On the real root photos (`eval` `roots --split train`,
+//! `ridges=bright`) the colour rules dropped most long straight roots (length recall 0.85 with
+//! them, 0.94 without, precision 0.856 / 0.850). A pale path with an end at the photo's border
+//! is still judged by colour: a highlight along a chamber's wall or a white frame enters from the
+//! border, a root grows from its seed.
+//!
 //! A branch is a ridge: the same background on both of its sides, itself brighter or darker. A
 //! path traced along a step edge — a rail against a white wall, a door frame, a pot's rim, the
 //! outline of a leaf against the wall, each side of a trunk too wide for the largest scale — has
@@ -48,9 +57,9 @@ fn deviation_from_chord(points: &[Point]) -> f64 {
     points.iter().map(|p| p.distance_to_segment(a, b)).fold(0.0, f64::max)
 }
 
-/// Whether `points` (a branch's centreline, pixels of `photo`, the analysed image) is a straight
-/// man-made line rather than a branch, by the rules of the module doc.
-pub fn is_man_made(points: &[Point], photo: &RgbImage, options: &EvidenceOptions) -> bool {
+/// Whether `points` (a branch's centreline `width_px` wide, pixels of `photo`, the analysed image)
+/// is a straight man-made line rather than a branch, by the rules of the module doc.
+pub fn is_man_made(points: &[Point], photo: &RgbImage, width_px: f64, options: &EvidenceOptions) -> bool {
     if points.len() < 2 {
         return false;
     }
@@ -64,11 +73,18 @@ pub fn is_man_made(points: &[Point], photo: &RgbImage, options: &EvidenceOptions
         // Along the photo's (or a case's) edge for most of its length: a frame, straight or not.
         return true;
     }
+    let (first, last) = (near(&points[0]), near(&points[points.len() - 1]));
+    let touches_border = first.iter().chain(&last).any(|&n| n);
+    // Whether the path is not plant-coloured, asked of a pale ridge only when it enters from the
+    // border (module doc); the cross-sections are read once, when a colour rule first needs them.
+    let mut pale = None;
+    let mut not_plant = |samples: &[Point]| {
+        plant_share(samples, photo) < options.min_plant_share
+            && (touches_border || !*pale.get_or_insert_with(|| is_pale_ridge(points, photo, width_px)))
+    };
     // A long straight stretch (one segment of the simplified polyline) that is not plant-coloured:
     // a rail or a frame that bends into the floor or a wall at its end.
-    if points.windows(2).any(|w| {
-        w[0].distance(w[1]) >= options.man_made_px && plant_share(&sample(w, 1.0), photo) < options.min_plant_share
-    }) {
+    if points.windows(2).any(|w| w[0].distance(w[1]) >= options.man_made_px && not_plant(&sample(w, 1.0))) {
         return true;
     }
     let length: f64 = points.windows(2).map(|w| w[0].distance(w[1])).sum();
@@ -79,31 +95,46 @@ pub fn is_man_made(points: &[Point], photo: &RgbImage, options: &EvidenceOptions
     if deviation_from_chord(inner) > (options.straight_share * chord).max(1.5) {
         return false;
     }
-    let (first, last) = (near(&points[0]), near(&points[points.len() - 1]));
     if first.iter().any(|&f| f) && last.iter().any(|&l| l) && first != last {
         return true;
     }
     if length < options.man_made_px {
         return false;
     }
-    plant_share(&samples, photo) < options.min_plant_share
+    not_plant(&samples)
 }
 
 /// Whether `points` (a branch's centreline in `photo`, `width_px` wide) lies along a step edge
-/// rather than a ridge for more than `max_edge_share` of its samples: at each sample, every 2 px,
-/// the luminance at the centre and `max(width, 2)` px to either side; the sample is edge-like when
-/// the two sides differ more than the centre differs from their mean.
+/// rather than a ridge for more than `max_edge_share` of its samples ([`cross_sections`]); a sample
+/// is edge-like when the two sides differ more than the centre differs from their mean.
 pub fn is_edge(points: &[Point], photo: &RgbImage, width_px: f64, options: &EvidenceOptions) -> bool {
     if points.len() < 2 || options.max_edge_share >= 1.0 {
         return false;
     }
+    let sections = cross_sections(points, photo, width_px);
+    let edge = sections.iter().filter(|&&[l, c, r]| (l - r).abs() > (c - (l + r) / 2.0).abs()).count();
+    !sections.is_empty() && edge as f64 > options.max_edge_share * sections.len() as f64
+}
+
+/// Whether `points` (a branch's centreline in `photo`, `width_px` wide) is brighter than both of
+/// its sides on more than half of its [`cross_sections`]: a pale ridge.
+pub fn is_pale_ridge(points: &[Point], photo: &RgbImage, width_px: f64) -> bool {
+    let sections = cross_sections(points, photo, width_px);
+    let pale = sections.iter().filter(|&&[l, c, r]| c > l.max(r)).count();
+    pale * 2 > sections.len()
+}
+
+/// The luminance `[left, centre, right]` across the polyline `points` every 2 px: at the centre and
+/// on either side `max(width_px, 2)` px out (each side the mean of that sample and one a pixel
+/// further).
+fn cross_sections(points: &[Point], photo: &RgbImage, width_px: f64) -> Vec<[f64; 3]> {
     let (w, h) = (f64::from(photo.width()) - 1.0, f64::from(photo.height()) - 1.0);
     let luma = |x: f64, y: f64| -> f64 {
         let p = photo.get_pixel(x.round().clamp(0.0, w) as u32, y.round().clamp(0.0, h) as u32).0;
         p.iter().zip(RGB2GRAY_WEIGHTS).map(|(&v, k)| f64::from(k) * f64::from(v)).sum()
     };
     let side = width_px.max(2.0);
-    let (mut edge, mut total) = (0usize, 0usize);
+    let mut out = Vec::new();
     for seg in points.windows(2) {
         let (a, b) = (seg[0], seg[1]);
         let length = a.distance(b);
@@ -115,19 +146,15 @@ pub fn is_edge(points: &[Point], photo: &RgbImage, width_px: f64, options: &Evid
         for k in 0..n {
             let t = (k as f64 + 0.5) / n as f64;
             let (x, y) = (a.x + (b.x - a.x) * t, a.y + (b.y - a.y) * t);
-            // Both sides: the mean of two samples, at `side` and one pixel further out.
             let at = |sign: f64| {
                 (luma(x + sign * nx * side, y + sign * ny * side)
                     + luma(x + sign * nx * (side + 1.0), y + sign * ny * (side + 1.0)))
                     / 2.0
             };
-            let (l, r) = (at(-1.0), at(1.0));
-            let c = luma(x, y);
-            total += 1;
-            edge += usize::from((l - r).abs() > (c - (l + r) / 2.0).abs());
+            out.push([at(-1.0), luma(x, y), at(1.0)]);
         }
     }
-    total > 0 && edge as f64 > options.max_edge_share * total as f64
+    out
 }
 
 /// The share of `samples` whose pixel in `photo` is plant-coloured.
@@ -175,25 +202,44 @@ mod tests {
     fn a_wire_across_the_photo_and_a_grey_pole_are_man_made_a_bent_grey_root_is_not() {
         let grey = RgbImage::from_pixel(200, 160, image::Rgb([128, 128, 128]));
         let wire = [Point::new(0.0, 40.0), Point::new(199.0, 44.0)];
-        assert!(is_man_made(&wire, &grey, &OPTIONS));
+        assert!(is_man_made(&wire, &grey, 3.0, &OPTIONS));
         let pole = [Point::new(100.0, 20.0), Point::new(101.0, 150.0)];
-        assert!(is_man_made(&pole, &grey, &OPTIONS));
+        assert!(is_man_made(&pole, &grey, 3.0, &OPTIONS));
         let bent = [Point::new(100.0, 20.0), Point::new(120.0, 80.0), Point::new(101.0, 150.0)];
-        assert!(!is_man_made(&bent, &grey, &OPTIONS));
+        assert!(!is_man_made(&bent, &grey, 3.0, &OPTIONS));
         let rail = [Point::new(60.0, 10.0), Point::new(60.0, 130.0), Point::new(90.0, 140.0)];
-        assert!(is_man_made(&rail, &grey, &OPTIONS), "a rail bending into the floor");
+        assert!(is_man_made(&rail, &grey, 3.0, &OPTIONS), "a rail bending into the floor");
         let short = [Point::new(100.0, 20.0), Point::new(100.0, 80.0)];
-        assert!(!is_man_made(&short, &grey, &OPTIONS));
+        assert!(!is_man_made(&short, &grey, 3.0, &OPTIONS));
         let frame =
             [Point::new(10.0, 158.0), Point::new(100.0, 157.0), Point::new(190.0, 159.0), Point::new(197.0, 120.0)];
-        assert!(is_man_made(&frame, &grey, &OPTIONS), "along the bottom edge, bent at the corner");
+        assert!(is_man_made(&frame, &grey, 3.0, &OPTIONS), "along the bottom edge, bent at the corner");
     }
 
     #[test]
     fn a_long_straight_brown_stem_stays() {
         let bark = RgbImage::from_pixel(200, 160, image::Rgb([110, 80, 40]));
         let stem = [Point::new(100.0, 20.0), Point::new(101.0, 150.0)];
-        assert!(!is_man_made(&stem, &bark, &OPTIONS));
+        assert!(!is_man_made(&stem, &bark, 3.0, &OPTIONS));
+    }
+
+    #[test]
+    fn a_long_straight_white_root_on_grey_paper_stays_a_grey_pole_on_a_pale_wall_does_not() {
+        // A 5-px white root at x = 100 on grey paper; a 5-px grey pole at x = 100 on a pale wall.
+        let stripe = |on: [u8; 3], off: [u8; 3]| {
+            RgbImage::from_fn(200, 160, move |x, _| image::Rgb(if (98..=102).contains(&x) { on } else { off }))
+        };
+        let (paper, wall) = (stripe([235, 230, 215], [120, 120, 120]), stripe([120, 120, 120], [225, 225, 220]));
+        let straight = [Point::new(100.0, 20.0), Point::new(100.0, 150.0)];
+        assert!(is_pale_ridge(&straight, &paper, 5.0));
+        assert!(!is_man_made(&straight, &paper, 5.0, &OPTIONS));
+        assert!(!is_pale_ridge(&straight, &wall, 5.0));
+        assert!(is_man_made(&straight, &wall, 5.0, &OPTIONS));
+        let across = [Point::new(0.0, 40.0), Point::new(199.0, 44.0)];
+        assert!(is_man_made(&across, &paper, 5.0, &OPTIONS), "border to border stays man-made, pale or not");
+        let from_top = [Point::new(100.0, 0.0), Point::new(100.0, 150.0)];
+        assert!(is_pale_ridge(&from_top, &paper, 5.0));
+        assert!(is_man_made(&from_top, &paper, 5.0, &OPTIONS), "a pale stripe entering from the border");
     }
 
     #[test]

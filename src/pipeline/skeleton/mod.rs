@@ -120,7 +120,7 @@ pub fn trace_branches(
     let mut keep: Vec<bool> = (0..traced.len())
         .map(|k| {
             length(k) >= ev.min_branch_px
-                && !evidence::is_man_made(&polylines[k], photo, ev)
+                && !evidence::is_man_made(&polylines[k], photo, mean_width[k], ev)
                 && !evidence::is_edge(&polylines[k], photo, mean_width[k], ev)
         })
         .collect();
