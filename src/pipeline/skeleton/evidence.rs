@@ -105,8 +105,9 @@ pub fn is_man_made(points: &[Point], photo: &RgbImage, width_px: f64, options: &
 }
 
 /// Whether `points` (a branch's centreline in `photo`, `width_px` wide) lies along a step edge
-/// rather than a ridge for more than `max_edge_share` of its samples ([`cross_sections`]); a sample
-/// is edge-like when the two sides differ more than the centre differs from their mean.
+/// rather than a ridge for more than `max_edge_share` of its cross-sections (the luminance at the
+/// centre and `max(width_px, 2)` px out on either side, every 2 px along the path); a section is
+/// edge-like when the two sides differ more than the centre differs from their mean.
 pub fn is_edge(points: &[Point], photo: &RgbImage, width_px: f64, options: &EvidenceOptions) -> bool {
     if points.len() < 2 || options.max_edge_share >= 1.0 {
         return false;
@@ -117,7 +118,7 @@ pub fn is_edge(points: &[Point], photo: &RgbImage, width_px: f64, options: &Evid
 }
 
 /// Whether `points` (a branch's centreline in `photo`, `width_px` wide) is brighter than both of
-/// its sides on more than half of its [`cross_sections`]: a pale ridge.
+/// its sides on more than half of its cross-sections (as [`is_edge`]): a pale ridge.
 pub fn is_pale_ridge(points: &[Point], photo: &RgbImage, width_px: f64) -> bool {
     let sections = cross_sections(points, photo, width_px);
     let pale = sections.iter().filter(|&&[l, c, r]| c > l.max(r)).count();
