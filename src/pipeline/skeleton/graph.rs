@@ -121,13 +121,7 @@ pub fn build_graph(centreline: &Mask) -> SkeletonGraph {
     // The centreline's pixels in raster order: a few percent of the image, so every later scan
     // visits only them (this is built five times an analysis: three spur prunings, the bridging,
     // the graph itself).
-    let on: Vec<(i64, i64)> = centreline
-        .as_raw()
-        .iter()
-        .enumerate()
-        .filter(|&(_, &v)| v != 0)
-        .map(|(i, _)| ((i as i64) % w, (i as i64) / w))
-        .collect();
+    let on: Vec<(i64, i64)> = nonzero_indices(centreline.as_raw()).map(|i| ((i as i64) % w, (i as i64) / w)).collect();
     let mut degree = vec![0u8; n];
     for &(x, y) in &on {
         degree[idx(x, y)] = r.neighbours(x, y).count() as u8;
@@ -353,9 +347,35 @@ fn draw_line(mask: &mut Mask, a: (i64, i64), b: (i64, i64)) {
     }
 }
 
+/// The indices of the non-zero bytes of `raw`, in order. Eight bytes are tested at once and a run
+/// of zero words skipped: a centreline is a few percent of the image, and this scan ran byte by byte
+/// at ~4 % of a 384×512 skeleton request (`perf`, five graphs an analysis).
+fn nonzero_indices(raw: &[u8]) -> impl Iterator<Item = usize> + '_ {
+    const WORD: usize = 8;
+    let words = raw.len() / WORD;
+    let word = move |k: usize| u64::from_ne_bytes(raw[k * WORD..(k + 1) * WORD].try_into().expect("8 bytes"));
+    (0..words)
+        .filter(move |&k| word(k) != 0)
+        .flat_map(move |k| (k * WORD..(k + 1) * WORD).filter(move |&i| raw[i] != 0))
+        .chain((words * WORD..raw.len()).filter(move |&i| raw[i] != 0))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_non_zero_indices_are_those_of_a_byte_by_byte_scan() {
+        for len in [0usize, 1, 7, 8, 9, 63, 64, 65, 1000] {
+            for density in [0u64, 3, 40, 255] {
+                let raw: Vec<u8> = (0..len as u64)
+                    .map(|i| if (i * 2_654_435_761 + 17) % 256 < density { ((i % 254) + 1) as u8 } else { 0 })
+                    .collect();
+                let expected: Vec<usize> = raw.iter().enumerate().filter(|(_, v)| **v != 0).map(|(i, _)| i).collect();
+                assert_eq!(nonzero_indices(&raw).collect::<Vec<_>>(), expected, "{len} bytes, density {density}");
+            }
+        }
+    }
 
     fn mask(rows: &[&str]) -> Mask {
         Mask::from_fn(rows[0].len() as u32, rows.len() as u32, |x, y| {
