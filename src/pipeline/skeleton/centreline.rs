@@ -119,7 +119,7 @@ pub fn thin(mask: &Mask) -> Mask {
         let (n, e, s, wst) = (bit(0), bit(2), bit(4), bit(6));
         if pass == 0 { !(e && s && (n || wst)) } else { !(n && wst && (e || s)) }
     };
-    let everything: Vec<usize> = (0..p.px.len()).filter(|&i| p.px[i] != 0).collect();
+    let everything: Vec<usize> = nonzero_indices(&p.px).collect();
     // The pixels removed in the last two sub-iterations, and a stamp per pixel against listing
     // one twice.
     let (mut last, mut before): (Vec<usize>, Vec<usize>) = (Vec::new(), Vec::new());
@@ -150,7 +150,7 @@ pub fn thin(mask: &Mask) -> Mask {
         }
         before = std::mem::replace(&mut last, doomed);
     }
-    let live: Vec<usize> = (0..p.px.len()).filter(|&i| p.px[i] != 0).collect();
+    let live: Vec<usize> = nonzero_indices(&p.px).collect();
     remove_corners_padded(&mut p, &live);
     p.into_mask(width, height)
 }
@@ -161,7 +161,7 @@ pub fn thin(mask: &Mask) -> Mask {
 pub fn remove_corners(mask: &Mask) -> Mask {
     let (width, height) = mask.dimensions();
     let mut p = Padded::new(mask);
-    let live: Vec<usize> = (0..p.px.len()).filter(|&i| p.px[i] != 0).collect();
+    let live: Vec<usize> = nonzero_indices(&p.px).collect();
     remove_corners_padded(&mut p, &live);
     p.into_mask(width, height)
 }
@@ -219,9 +219,35 @@ pub fn distance_to_background(mask: &Mask) -> Vec<f32> {
     d.iter().map(|&v| v as f32 / 3.0).collect()
 }
 
+/// The indices of the non-zero bytes of `raw`, in order. Eight bytes are tested at once and a run
+/// of zero words skipped: a centreline is a few percent of the image, and the graph's scan alone
+/// (five graphs an analysis) ran byte by byte at ~4 % of a 384×512 skeleton request (`perf`).
+pub(super) fn nonzero_indices(raw: &[u8]) -> impl Iterator<Item = usize> + '_ {
+    const WORD: usize = 8;
+    let words = raw.len() / WORD;
+    let word = move |k: usize| u64::from_ne_bytes(raw[k * WORD..(k + 1) * WORD].try_into().expect("8 bytes"));
+    (0..words)
+        .filter(move |&k| word(k) != 0)
+        .flat_map(move |k| (k * WORD..(k + 1) * WORD).filter(move |&i| raw[i] != 0))
+        .chain((words * WORD..raw.len()).filter(move |&i| raw[i] != 0))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_non_zero_indices_are_those_of_a_byte_by_byte_scan() {
+        for len in [0usize, 1, 7, 8, 9, 63, 64, 65, 1000] {
+            for density in [0u64, 3, 40, 255] {
+                let raw: Vec<u8> = (0..len as u64)
+                    .map(|i| if (i * 2_654_435_761 + 17) % 256 < density { ((i % 254) + 1) as u8 } else { 0 })
+                    .collect();
+                let expected: Vec<usize> = raw.iter().enumerate().filter(|(_, v)| **v != 0).map(|(i, _)| i).collect();
+                assert_eq!(nonzero_indices(&raw).collect::<Vec<_>>(), expected, "{len} bytes, density {density}");
+            }
+        }
+    }
 
     fn mask(rows: &[&str]) -> Mask {
         Mask::from_fn(rows[0].len() as u32, rows.len() as u32, |x, y| {

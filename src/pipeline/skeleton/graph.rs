@@ -12,7 +12,7 @@
 use crate::pipeline::components::label_components;
 use crate::pipeline::definitions::{Connectivity, Mask, Point};
 
-use super::centreline::{RING, remove_corners};
+use super::centreline::{RING, nonzero_indices, remove_corners};
 
 /// What a node is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -347,35 +347,9 @@ fn draw_line(mask: &mut Mask, a: (i64, i64), b: (i64, i64)) {
     }
 }
 
-/// The indices of the non-zero bytes of `raw`, in order. Eight bytes are tested at once and a run
-/// of zero words skipped: a centreline is a few percent of the image, and this scan ran byte by byte
-/// at ~4 % of a 384×512 skeleton request (`perf`, five graphs an analysis).
-fn nonzero_indices(raw: &[u8]) -> impl Iterator<Item = usize> + '_ {
-    const WORD: usize = 8;
-    let words = raw.len() / WORD;
-    let word = move |k: usize| u64::from_ne_bytes(raw[k * WORD..(k + 1) * WORD].try_into().expect("8 bytes"));
-    (0..words)
-        .filter(move |&k| word(k) != 0)
-        .flat_map(move |k| (k * WORD..(k + 1) * WORD).filter(move |&i| raw[i] != 0))
-        .chain((words * WORD..raw.len()).filter(move |&i| raw[i] != 0))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn the_non_zero_indices_are_those_of_a_byte_by_byte_scan() {
-        for len in [0usize, 1, 7, 8, 9, 63, 64, 65, 1000] {
-            for density in [0u64, 3, 40, 255] {
-                let raw: Vec<u8> = (0..len as u64)
-                    .map(|i| if (i * 2_654_435_761 + 17) % 256 < density { ((i % 254) + 1) as u8 } else { 0 })
-                    .collect();
-                let expected: Vec<usize> = raw.iter().enumerate().filter(|(_, v)| **v != 0).map(|(i, _)| i).collect();
-                assert_eq!(nonzero_indices(&raw).collect::<Vec<_>>(), expected, "{len} bytes, density {density}");
-            }
-        }
-    }
 
     fn mask(rows: &[&str]) -> Mask {
         Mask::from_fn(rows[0].len() as u32, rows.len() as u32, |x, y| {
