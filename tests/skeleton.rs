@@ -101,6 +101,47 @@ fn a_y_is_two_branches_the_second_grows_from_the_first() {
     assert_eq!((analysis.structure.tips, analysis.structure.junctions), (3, 1));
 }
 
+/// Fills the ellipse centred at `centre` with semi-axes `a` along `angle_deg` and `b` across it.
+fn fill_ellipse(photo: &mut RgbImage, centre: (f64, f64), (a, b): (f64, f64), angle_deg: f64, colour: Rgb<u8>) {
+    let (sin, cos) = angle_deg.to_radians().sin_cos();
+    for y in (centre.1 - a).floor().max(0.0) as u32..=((centre.1 + a).ceil() as u32).min(photo.height() - 1) {
+        for x in (centre.0 - a).floor().max(0.0) as u32..=((centre.0 + a).ceil() as u32).min(photo.width() - 1) {
+            let (dx, dy) = (f64::from(x) - centre.0, f64::from(y) - centre.1);
+            let (u, v) = (dx * cos + dy * sin, -dx * sin + dy * cos);
+            if (u / a).powi(2) + (v / b).powi(2) <= 1.0 {
+                photo.put_pixel(x, y, colour);
+            }
+        }
+    }
+}
+
+/// Leaf blades on short petioles along both arms of the Y are leaves, not branches: the Y's two
+/// branches stay. Without the blob rule (`min_aspect` 0) the blades' midlines are traced too.
+#[test]
+fn leaf_blades_on_a_y_are_not_branches() {
+    const LEAF: Rgb<u8> = Rgb([60, 110, 45]);
+    let mut photo = y_scene(1.0);
+    // (where the petiole leaves the arm, its direction in degrees): blades 26 × 11 px.
+    for ((x, y), dir) in [
+        ((199.0, 190.0), 10.0),
+        ((205.0, 140.0), 170.0),
+        ((214.0, 100.0), 20.0),
+        ((160.0, 207.0), 250.0),
+        ((125.0, 168.0), 290.0),
+    ] {
+        let (sin, cos) = f64::to_radians(dir).sin_cos();
+        let tip = (x + 8.0 * cos, y + 8.0 * sin);
+        paint(&mut photo, &[(x, y), tip], 2.0, LEAF);
+        fill_ellipse(&mut photo, (tip.0 + 13.0 * cos, tip.1 + 13.0 * sin), (13.0, 5.5), dir, LEAF);
+    }
+    let options = skeleton_options();
+    assert_y(&analyze(&photo, &options).unwrap(), 1.0);
+    let mut without = options;
+    without.skeleton.evidence.min_aspect = 0.0;
+    let traced = analyze(&photo, &without).unwrap();
+    assert!(traced.branches.len() > 2, "the blades make paths of their own: {:#?}", traced.branches);
+}
+
 /// `ridges=auto` analyses a photo as dark or bright ridges, whichever finds the longer branches: the
 /// Y in bark on the sky is dark, the same Y as white roots on dark blotting paper is bright, and
 /// each gives what its own polarity gives: the Y's two branches (the white stem, long, straight and

@@ -8,7 +8,7 @@ use plantbranch::pipeline::skeleton::SkeletonOptions;
 
 /// Every tunable: its name and how a value is written into [`SkeletonOptions`].
 type Setter = fn(&mut SkeletonOptions, f64);
-const TUNABLES: [(&str, Setter); 18] = [
+const TUNABLES: [(&str, Setter); 19] = [
     ("skeleton.centreline.low_ratio", |s, v| s.centreline.low_ratio = v as f32),
     ("skeleton.graph.spur_widths", |s, v| s.graph.spur_widths = v),
     ("skeleton.graph.spur_min_px", |s, v| s.graph.spur_min_px = v),
@@ -25,6 +25,7 @@ const TUNABLES: [(&str, Setter); 18] = [
     ("skeleton.evidence.min_plant_share", |s, v| s.evidence.min_plant_share = v),
     ("skeleton.evidence.border_px", |s, v| s.evidence.border_px = v),
     ("skeleton.evidence.min_branch_px", |s, v| s.evidence.min_branch_px = v),
+    ("skeleton.evidence.min_aspect", |s, v| s.evidence.min_aspect = v),
     ("skeleton.evidence.min_tree_px", |s, v| s.evidence.min_tree_px = v),
     ("skeleton.evidence.max_edge_share", |s, v| s.evidence.max_edge_share = v),
 ];

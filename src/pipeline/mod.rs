@@ -175,6 +175,7 @@ pub const SKELETON_OPTIONS: SkeletonOptions = SkeletonOptions {
         min_plant_share: 0.5,
         border_px: 8.0,
         min_branch_px: 15.0,
+        min_aspect: 6.0,
         min_tree_px: 60.0,
         max_edge_share: 0.5,
     },

@@ -43,6 +43,9 @@ pub struct EvidenceOptions {
     pub border_px: f64,
     /// A branch shorter than this is dropped (a leaf nub, a hair).
     pub min_branch_px: f64,
+    /// A branch shorter than this many times its mean width is dropped: the midline of a blob (a
+    /// leaf blade, a knot, a clump), not a branch; 0 keeps every path.
+    pub min_aspect: f64,
     /// A tree of kept branches (an order-0 branch and all that grows from it) whose lengths add up
     /// to less than this is dropped (clutter).
     pub min_tree_px: f64,
@@ -195,6 +198,7 @@ mod tests {
         min_plant_share: 0.5,
         border_px: 3.0,
         min_branch_px: 8.0,
+        min_aspect: 0.0,
         min_tree_px: 20.0,
         max_edge_share: 0.5,
     };

@@ -119,7 +119,7 @@ pub fn trace_branches(
     let mean_width: Vec<f64> = traced.iter().map(|t| hierarchy::mean_width(&t.pixels, &width, stride)).collect();
     let mut keep: Vec<bool> = (0..traced.len())
         .map(|k| {
-            length(k) >= ev.min_branch_px
+            length(k) >= ev.min_branch_px.max(ev.min_aspect * mean_width[k])
                 && !evidence::is_man_made(&polylines[k], photo, mean_width[k], ev)
                 && !evidence::is_edge(&polylines[k], photo, mean_width[k], ev)
         })
