@@ -8,6 +8,8 @@
 //! is long and not plant-coloured, and so is a path with one long straight stretch that is not (a
 //! rail bending into the floor) (a grey pole, a white frame; bark and stems are
 //! green to brown, [`crate::pipeline::colour`]). Pieces with little centreline in all are clutter.
+//! A path shorter than a few of its own widths (`min_aspect`) is the midline of a blob, not a
+//! branch: a leaf blade with its petiole, a knot, a clump of foliage.
 //!
 //! The colour rules do not judge a pale path that lies inside the photo. A path brighter than both
 //! its sides ([`is_pale_ridge`]) is pale, and pale has no hue to judge: white and cream roots on
