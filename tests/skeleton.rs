@@ -142,6 +142,19 @@ fn leaf_blades_on_a_y_are_not_branches() {
     assert!(traced.branches.len() > 2, "the blades make paths of their own: {:#?}", traced.branches);
 }
 
+/// A door frame's edge beside the Y — straight from the top border down, bending along the floor at
+/// its foot, bark-brown — stands alone and is not a branch; without the lone-pole rule it is one.
+#[test]
+fn a_door_frames_edge_beside_a_y_is_not_a_branch() {
+    let mut photo = y_scene(1.0);
+    paint(&mut photo, &[(40.0, 0.0), (41.0, 420.0), (46.0, 432.0), (90.0, 434.0)], 4.0, BARK);
+    let options = skeleton_options();
+    assert_y(&analyze(&photo, &options).unwrap(), 1.0);
+    let mut without = options;
+    without.skeleton.evidence.lone_pole = false;
+    assert_eq!(analyze(&photo, &without).unwrap().branches.len(), 3);
+}
+
 /// `ridges=auto` analyses a photo as dark or bright ridges, whichever finds the longer branches: the
 /// Y in bark on the sky is dark, the same Y as white roots on dark blotting paper is bright, and
 /// each gives what its own polarity gives: the Y's two branches (the white stem, long, straight and

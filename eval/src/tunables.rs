@@ -8,7 +8,7 @@ use plantbranch::pipeline::skeleton::SkeletonOptions;
 
 /// Every tunable: its name and how a value is written into [`SkeletonOptions`].
 type Setter = fn(&mut SkeletonOptions, f64);
-const TUNABLES: [(&str, Setter); 19] = [
+const TUNABLES: [(&str, Setter); 20] = [
     ("skeleton.centreline.low_ratio", |s, v| s.centreline.low_ratio = v as f32),
     ("skeleton.graph.spur_widths", |s, v| s.graph.spur_widths = v),
     ("skeleton.graph.spur_min_px", |s, v| s.graph.spur_min_px = v),
@@ -28,6 +28,7 @@ const TUNABLES: [(&str, Setter); 19] = [
     ("skeleton.evidence.min_aspect", |s, v| s.evidence.min_aspect = v),
     ("skeleton.evidence.min_tree_px", |s, v| s.evidence.min_tree_px = v),
     ("skeleton.evidence.max_edge_share", |s, v| s.evidence.max_edge_share = v),
+    ("skeleton.evidence.lone_pole", |s, v| s.evidence.lone_pole = v != 0.0),
 ];
 
 /// Every tunable's name, for error messages.
@@ -84,10 +85,14 @@ mod tests {
     #[test]
     fn every_named_tunable_is_set_and_others_are_refused() {
         for name in names() {
-            let mut o = Options::preset(plantbranch::pipeline::Preset::Default);
-            let before = o.skeleton;
-            apply(&mut o, name, "7").unwrap();
-            assert_ne!(o.skeleton, before, "{name} changed nothing");
+            // 7 for the numbers; 0 for a switch that is on by default.
+            let changes = |value: &str| {
+                let mut o = Options::preset(plantbranch::pipeline::Preset::Default);
+                let before = o.skeleton;
+                apply(&mut o, name, value).unwrap();
+                o.skeleton != before
+            };
+            assert!(changes("7") || changes("0"), "{name} changed nothing");
         }
         assert!(
             apply(&mut Options::preset(plantbranch::pipeline::Preset::Default), "skeleton.graph.nope", "1")

@@ -54,6 +54,8 @@ pub struct EvidenceOptions {
     /// A path more than this share of whose samples lie on a step edge rather than a ridge is
     /// dropped ([`is_edge`]); 1 keeps every path.
     pub max_edge_share: f64,
+    /// Whether [`is_lone_pole`] applies.
+    pub lone_pole: bool,
 }
 
 /// Largest distance of `points` from the chord `points[0]`–last, pixels.
@@ -107,6 +109,31 @@ pub fn is_man_made(points: &[Point], photo: &RgbImage, width_px: f64, options: &
         return false;
     }
     not_plant(&samples)
+}
+
+/// Whether `points` (a path standing alone: no parent, no branch growing from it) is a pole or a
+/// frame's edge rather than a branch: at least `man_made_px` long, with an end within `border_px`
+/// of the photo's border, and straight (as [`is_man_made`] has it) over its middle 80 %, whatever
+/// its colour. A branch that enters the photo grows branches of its own, and one that bends at an
+/// end (a frame's edge meeting the floor) is still straight between.
+pub fn is_lone_pole(points: &[Point], photo: &RgbImage, options: &EvidenceOptions) -> bool {
+    if points.len() < 2 || !options.lone_pole {
+        return false;
+    }
+    let (w, h) = (f64::from(photo.width()) - 1.0, f64::from(photo.height()) - 1.0);
+    let b = options.border_px;
+    let at_border = |p: &Point| p.x <= b || p.y <= b || p.x >= w - b || p.y >= h - b;
+    if !at_border(&points[0]) && !at_border(&points[points.len() - 1]) {
+        return false;
+    }
+    let samples = sample(points, 1.0);
+    if ((samples.len() - 1) as f64) < options.man_made_px {
+        return false;
+    }
+    let trim = samples.len() / 10;
+    let inner = &samples[trim..samples.len() - trim];
+    let chord = inner[0].distance(inner[inner.len() - 1]);
+    deviation_from_chord(inner) <= (options.straight_share * chord).max(1.5)
 }
 
 /// Whether `points` (a branch's centreline in `photo`, `width_px` wide) lies along a step edge
@@ -203,7 +230,29 @@ mod tests {
         min_aspect: 0.0,
         min_tree_px: 20.0,
         max_edge_share: 0.5,
+        lone_pole: true,
     };
+
+    #[test]
+    fn a_straight_path_from_the_border_is_a_lone_pole_a_bent_or_inner_or_short_one_is_not() {
+        let photo = RgbImage::from_pixel(200, 320, image::Rgb([110, 80, 50]));
+        // From the top border down, bending along the floor at its lower end (a door frame's edge).
+        let frame = [Point::new(40.0, 0.0), Point::new(41.0, 270.0), Point::new(44.0, 280.0), Point::new(60.0, 281.0)];
+        assert!(is_lone_pole(&frame, &photo, &OPTIONS));
+        let off = EvidenceOptions { lone_pole: false, ..OPTIONS };
+        assert!(!is_lone_pole(&frame, &photo, &off));
+        let inner = [Point::new(40.0, 30.0), Point::new(41.0, 200.0)];
+        assert!(!is_lone_pole(&inner, &photo, &OPTIONS), "no end at the border");
+        let short = [Point::new(40.0, 0.0), Point::new(41.0, 90.0)];
+        assert!(!is_lone_pole(&short, &photo, &OPTIONS), "shorter than man_made_px");
+        let bent: Vec<Point> = (0..=20)
+            .map(|k| {
+                let t = f64::from(k) / 20.0;
+                Point::new(40.0 + 30.0 * (t * std::f64::consts::PI).sin(), 200.0 * t)
+            })
+            .collect();
+        assert!(!is_lone_pole(&bent, &photo, &OPTIONS), "a bent branch entering the photo");
+    }
 
     #[test]
     fn a_wire_across_the_photo_and_a_grey_pole_are_man_made_a_bent_grey_root_is_not() {

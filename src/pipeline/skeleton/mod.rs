@@ -149,6 +149,18 @@ pub fn trace_branches(
     for k in 0..traced.len() {
         keep[k] = keep[k] && tree_length[&root[k]] >= ev.min_tree_px;
     }
+    // A kept path standing alone (no kept parent, no kept branch growing from it).
+    let mut has_child = vec![false; traced.len()];
+    for k in (0..traced.len()).filter(|&k| keep[k]) {
+        if let Some(q) = parent[k] {
+            has_child[q] = true;
+        }
+    }
+    for k in 0..traced.len() {
+        if keep[k] && parent[k].is_none() && !has_child[k] && evidence::is_lone_pole(&polylines[k], photo, ev) {
+            keep[k] = false;
+        }
+    }
     let mut kept: Vec<usize> = (0..traced.len()).filter(|&k| keep[k]).collect();
     kept.sort_by(|&a, &b| order[a].cmp(&order[b]).then(length(b).total_cmp(&length(a))).then(a.cmp(&b)));
     let position: HashMap<usize, usize> = kept.iter().enumerate().map(|(i, &k)| (k, i)).collect();
