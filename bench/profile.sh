@@ -2,7 +2,7 @@
 # Where the time goes: profiles the whole request path (decode → analysis → JSON + overlay PNG) of
 # `bench_stages loop` and prints the top functions by self time.
 #
-#   bench/profile.sh [IMAGE] [--preset default|paper] [--runs N] [--callgrind] [--pool]
+#   bench/profile.sh [IMAGE] [--preset default|paper] [--model lines|skeleton] [--runs N] [--callgrind] [--pool]
 #
 # --pool runs the requests as the service does (one job on a rayon pool, stages serial).
 # Default: `perf record -e cpu-clock` (a software event: works in containers without PMU access) on
@@ -17,9 +17,11 @@ PRESET=default
 RUNS=
 TOOL=perf
 POOL=
+MODEL=()
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --preset) PRESET="$2"; shift 2 ;;
+    --model) MODEL=(--model "$2"); shift 2 ;;
     --runs) RUNS="$2"; shift 2 ;;
     --callgrind) TOOL=callgrind; shift ;;
     --pool) POOL=--pool; shift ;;
@@ -37,13 +39,13 @@ echo "load: $(uptime)"
 if [[ "$TOOL" == perf ]]; then
   cargo build --release --quiet --example bench_stages
   perf record -e cpu-clock -F 2000 -o "$OUT/perf.data" -- \
-    "$TARGET/release/examples/bench_stages" loop "$IMAGE" --preset "$PRESET" --runs "${RUNS:-300}" $POOL 2>&1 | grep -v '^\[' || true
+    "$TARGET/release/examples/bench_stages" loop "$IMAGE" --preset "$PRESET" "${MODEL[@]}" --runs "${RUNS:-300}" $POOL 2>&1 | grep -v '^\[' || true
   perf report -i "$OUT/perf.data" --no-children --sort symbol --stdio 2>/dev/null \
     | grep -v '^#' | grep -v '^$' | head -30
 else
   CARGO_PROFILE_RELEASE_DEBUG=true CARGO_TARGET_DIR="$TARGET/profiling" \
     cargo build --release --quiet --example bench_stages
   valgrind --tool=callgrind --callgrind-out-file="$OUT/callgrind.out" \
-    "$TARGET/profiling/release/examples/bench_stages" loop "$IMAGE" --preset "$PRESET" --runs "${RUNS:-5}" $POOL 2>&1 | tail -3
+    "$TARGET/profiling/release/examples/bench_stages" loop "$IMAGE" --preset "$PRESET" "${MODEL[@]}" --runs "${RUNS:-5}" $POOL 2>&1 | tail -3
   callgrind_annotate "$OUT/callgrind.out" 2>/dev/null | head -45
 fi

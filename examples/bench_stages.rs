@@ -7,7 +7,7 @@
 //! cargo run --release --example bench_stages -- png IMAGE [--runs 11]       # PNG settings
 //! cargo run --release --example bench_stages -- decode IMAGE [--runs 11]       # full and DCT-scaled decode
 //! cargo run --release --example bench_stages -- fixture IN OUT.jpg WIDTH HEIGHT  # as benches/pipeline.rs
-//! cargo run --release --example bench_stages -- loop IMAGE [--runs 200] [--preset default] [--scaled] [--pool] [--portable|--avx2]  # for profilers
+//! cargo run --release --example bench_stages -- loop IMAGE [--runs 200] [--preset default] [--model lines|skeleton] [--scaled] [--pool] [--portable|--avx2]  # for profilers
 //! cargo run --release --example bench_stages -- digest IMAGE... [--pool] [--portable|--avx2]  # a hash of every stage's output, per preset and size
 //! ```
 //!
@@ -326,6 +326,8 @@ fn main() {
     let runs: Option<usize> = take("--runs").map(|r| r.parse().expect("--runs N"));
     let mask_dir = take("--mask-dir").map(PathBuf::from);
     let preset = take("--preset").unwrap_or_else(|| "default".into());
+    // `loop` only: the model (`lines` or `skeleton`) instead of the preset's.
+    let model = take("--model");
     let mut flag = |name: &str| args.iter().position(|a| a == name).map(|i| args.remove(i)).is_some();
     let (scaled, portable, avx2, pool) = (flag("--scaled"), flag("--portable"), flag("--avx2"), flag("--pool"));
     // --portable / --avx2 (imply --pool): the baseline or AVX2 build of the dispatched loops
@@ -372,7 +374,11 @@ fn main() {
             "loop" => {
                 // The whole request path, over and over: a target for perf / callgrind.
                 let bytes = std::fs::read(path).expect("readable image");
-                let options = params::options_from_pairs([("preset", params::RawValue::Text(&preset))]).unwrap();
+                let mut pairs = vec![("preset", params::RawValue::Text(&preset))];
+                if let Some(model) = &model {
+                    pairs.push(("model", params::RawValue::Text(model)));
+                }
+                let options = params::options_from_pairs(pairs).unwrap();
                 let t = Instant::now();
                 let n = runs.unwrap_or(200);
                 let requests = || {

@@ -64,6 +64,12 @@ fn deviation_from_chord(points: &[Point]) -> f64 {
     points.iter().map(|p| p.distance_to_segment(a, b)).fold(0.0, f64::max)
 }
 
+/// Whether `points` lie within `share` of their chord's length (and at least 1.5 px) of it.
+fn is_straight(points: &[Point], share: f64) -> bool {
+    let chord = points[0].distance(points[points.len() - 1]);
+    deviation_from_chord(points) <= (share * chord).max(1.5)
+}
+
 /// Whether `points` (a branch's centreline `width_px` wide, pixels of `photo`, the analysed image)
 /// is a straight man-made line rather than a branch, by the rules of the module doc.
 pub fn is_man_made(points: &[Point], photo: &RgbImage, width_px: f64, options: &EvidenceOptions) -> bool {
@@ -97,9 +103,7 @@ pub fn is_man_made(points: &[Point], photo: &RgbImage, width_px: f64, options: &
     let length: f64 = points.windows(2).map(|w| w[0].distance(w[1])).sum();
     // The last pixels before a junction bend into it whatever meets there: judged without them.
     let trim = (samples.len() / 10).min(8);
-    let inner = &samples[trim..samples.len() - trim];
-    let chord = inner[0].distance(inner[inner.len() - 1]);
-    if deviation_from_chord(inner) > (options.straight_share * chord).max(1.5) {
+    if !is_straight(&samples[trim..samples.len() - trim], options.straight_share) {
         return false;
     }
     if first.iter().any(|&f| f) && last.iter().any(|&l| l) && first != last {
@@ -131,9 +135,7 @@ pub fn is_lone_pole(points: &[Point], photo: &RgbImage, options: &EvidenceOption
         return false;
     }
     let trim = samples.len() / 10;
-    let inner = &samples[trim..samples.len() - trim];
-    let chord = inner[0].distance(inner[inner.len() - 1]);
-    deviation_from_chord(inner) <= (options.straight_share * chord).max(1.5)
+    is_straight(&samples[trim..samples.len() - trim], options.straight_share)
 }
 
 /// Whether `points` (a branch's centreline in `photo`, `width_px` wide) lies along a step edge
