@@ -40,9 +40,15 @@ fn scaled_decode_picks_the_smallest_scale_that_covers_the_request() {
     let full = decode_image(&bytes, &LIMITS).unwrap();
     assert_eq!((full.width, full.height), (1600, 2852));
     assert!(!full.is_reduced());
-    for (side, decoded) in
-        [(0, (1600, 2852)), (1600, (1600, 2852)), (1426, (1600, 2852)), (700, (400, 713)), (300, (400, 713))]
-    {
+    for (side, decoded) in [
+        (0, (1600, 2852)),
+        (1600, (1600, 2852)),
+        (1427, (1600, 2852)),
+        (1426, (800, 1426)),
+        (714, (800, 1426)),
+        (713, (400, 713)),
+        (300, (400, 713)),
+    ] {
         let d = decode_image_scaled(&bytes, &LIMITS, side).unwrap();
         assert_eq!(d.rgb.dimensions(), decoded, "min side {side}");
         assert_eq!((d.width, d.height), (1600, 2852), "the frame is the upload's");
@@ -55,13 +61,18 @@ fn scaled_decode_picks_the_smallest_scale_that_covers_the_request() {
     assert_eq!((f.orientation, f.width, f.height), (6, 2852, 1600));
     let (nw, nh) = fit_within(2852, 1600, 700).unwrap();
     assert!(mean_abs_diff(&downscale_area(&f.rgb, nw, nh), &downscale_area(&d.rgb, nw, nh)) < 1.0);
+    // And to the 1/2-scale copy, which turns after halving.
+    let d = decode_image_scaled(&rotated, &LIMITS, 1000).unwrap();
+    assert_eq!((d.orientation, d.width, d.height, d.rgb.dimensions()), (6, 2852, 1600, (1426, 800)));
+    let (nw, nh) = fit_within(2852, 1600, 1000).unwrap();
+    assert!(mean_abs_diff(&downscale_area(&f.rgb, nw, nh), &downscale_area(&d.rgb, nw, nh)) < 0.5);
 }
 
 #[test]
 fn scaled_decode_then_area_downscale_matches_the_full_decode_within_a_grey_level() {
     let bytes = large_jpeg();
     let full = decode_image(&bytes, &LIMITS).unwrap().rgb;
-    for side in [700, 357] {
+    for side in [1426, 1000, 700, 357] {
         let scaled = decode_image_scaled(&bytes, &LIMITS, side).unwrap();
         assert!(scaled.is_reduced());
         let (nw, nh) = fit_within(1600, 2852, side).unwrap();
@@ -108,27 +119,30 @@ fn the_service_path_from_a_scaled_decode_reports_the_uploads_frame() {
     // What `POST /v1/analyze` and `plantbranch analyze` do: decode at the scale the options allow,
     // then analyse in the upload's frame.
     let bytes = large_jpeg();
-    let mut options = Options::preset_for(Preset::Default, Model::Lines);
-    options.overlay.max_side_px = 400;
     let full = decode_image(&bytes, &LIMITS).unwrap();
-    let scaled = decode_image_scaled(&bytes, &LIMITS, required_long_side_px(&options)).unwrap();
-    assert!(scaled.is_reduced());
-    let a = analyze(&full.rgb, &options).unwrap();
-    let b = analyze_decoded(&scaled, &options, &Control::default()).unwrap();
-    assert_eq!((b.width, b.height), (1600, 2852));
-    assert_eq!((a.analysed_width, a.analysed_height), (b.analysed_width, b.analysed_height));
-    let overlay = |x: &plantbranch::pipeline::Analysis| x.overlay.as_ref().unwrap().dimensions();
-    assert_eq!(overlay(&a), overlay(&b));
-    assert_eq!(overlay(&b), fit_within(1600, 2852, 400).unwrap());
-    assert!(!a.branches.is_empty());
-    assert_eq!(a.branches.len(), b.branches.len());
-    // The same branches in upload pixels: ends within 2 % of the diagonal.
-    let tolerance = 0.02 * 1600f64.hypot(2852.0);
-    for (x, y) in a.branches.iter().zip(&b.branches) {
-        let ends = [(x.start, y.start), (x.end, y.end)];
-        assert!(ends.iter().all(|(p, q)| p.distance(*q) < tolerance), "{x:?} vs {y:?}");
+    // A 400-px overlay: the 1/4-scale decode; a 1000-px overlay: the 1/2-scale one.
+    for (overlay_side, decoded_size) in [(400, (400, 713)), (1000, (800, 1426))] {
+        let mut options = Options::preset_for(Preset::Default, Model::Lines);
+        options.overlay.max_side_px = overlay_side;
+        let scaled = decode_image_scaled(&bytes, &LIMITS, required_long_side_px(&options)).unwrap();
+        assert_eq!(scaled.rgb.dimensions(), decoded_size);
+        let a = analyze(&full.rgb, &options).unwrap();
+        let b = analyze_decoded(&scaled, &options, &Control::default()).unwrap();
+        assert_eq!((b.width, b.height), (1600, 2852));
+        assert_eq!((a.analysed_width, a.analysed_height), (b.analysed_width, b.analysed_height));
+        let overlay = |x: &plantbranch::pipeline::Analysis| x.overlay.as_ref().unwrap().dimensions();
+        assert_eq!(overlay(&a), overlay(&b));
+        assert_eq!(overlay(&b), fit_within(1600, 2852, overlay_side).unwrap());
+        assert!(!a.branches.is_empty());
+        assert_eq!(a.branches.len(), b.branches.len(), "overlay {overlay_side}");
+        // The same branches in upload pixels: ends within 2 % of the diagonal.
+        let tolerance = 0.02 * 1600f64.hypot(2852.0);
+        for (x, y) in a.branches.iter().zip(&b.branches) {
+            let ends = [(x.start, y.start), (x.end, y.end)];
+            assert!(ends.iter().all(|(p, q)| p.distance(*q) < tolerance), "{x:?} vs {y:?}");
+        }
+        // A photo already the size of its frame is analysed as by `analyze`.
+        let c = analyze_decoded(&full, &options, &Control::default()).unwrap();
+        assert_eq!(a.branches, c.branches);
     }
-    // A photo already the size of its frame is analysed as by `analyze`.
-    let c = analyze_decoded(&full, &options, &Control::default()).unwrap();
-    assert_eq!(a.branches, c.branches);
 }

@@ -1,10 +1,12 @@
 //! The skeleton model (DESIGN.md §5.4) on rendered scenes: an arc, a Y, a wire on a post, and the
-//! same tree at 12 MP and at 384×512.
+//! same tree at 12 MP (as pixels, and as a JPEG decoded at half scale) and at 384×512.
 
+use image::codecs::jpeg::JpegEncoder;
 use image::{Rgb, RgbImage};
 use plantbranch::params::{RawValue, options_from_pairs};
+use plantbranch::pipeline::decode::{DecodeLimits, decode_image_scaled, required_long_side_px};
 use plantbranch::pipeline::definitions::Point;
-use plantbranch::pipeline::{Analysis, Options, analyze};
+use plantbranch::pipeline::{Analysis, Control, Options, analyze, analyze_decoded};
 
 const SKY: Rgb<u8> = Rgb([205, 210, 215]);
 const BARK: Rgb<u8> = Rgb([105, 75, 45]);
@@ -143,8 +145,14 @@ fn the_same_tree_at_12_mp_and_at_384x512_gives_the_same_branches() {
     assert_eq!(big.dimensions(), (3000, 4000));
     let options = skeleton_options();
     let (a, b) = (analyze(&big, &options).unwrap(), analyze(&small, &options).unwrap());
-    assert_y(&a, scale);
-    assert_y(&b, 1.0);
+    assert_same_tree(&a, &b, scale);
+}
+
+/// `big` (at `scale`) and `small` (at 1) found the same Y: ends within 2 % of the 12 MP diagonal,
+/// path lengths within 5 %.
+fn assert_same_tree(a: &Analysis, b: &Analysis, scale: f64) {
+    assert_y(a, scale);
+    assert_y(b, 1.0);
     let tolerance = 0.02 * 3000f64.hypot(4000.0);
     for (x, y) in a.branches.iter().zip(&b.branches) {
         let up = |p: Point| Point::new((p.x + 0.5) * scale - 0.5, (p.y + 0.5) * scale - 0.5);
@@ -152,6 +160,22 @@ fn the_same_tree_at_12_mp_and_at_384x512_gives_the_same_branches() {
         let ratio = x.path_length_px() / (y.path_length_px() * scale);
         assert!((0.95..=1.05).contains(&ratio), "path lengths {} vs {}", x.path_length_px(), y.path_length_px());
     }
+}
+
+#[test]
+fn the_same_tree_as_a_12_mp_jpeg_decoded_at_half_scale_gives_the_same_branches() {
+    // The service's path (`POST /v1/analyze`, `plantbranch analyze`): the 1600-px overlay lets the
+    // 4000-px JPEG decode at 1/2, the analysis copy and the overlay are downscaled from that.
+    let scale = 3000.0 / 384.0;
+    let mut jpeg = Vec::new();
+    y_scene(scale).write_with_encoder(JpegEncoder::new_with_quality(&mut jpeg, 90)).unwrap();
+    let options = skeleton_options();
+    let limits = DecodeLimits { max_pixels: 40_000_000 };
+    let decoded = decode_image_scaled(&jpeg, &limits, required_long_side_px(&options)).unwrap();
+    assert_eq!((decoded.rgb.dimensions(), decoded.width, decoded.height), ((1500, 2000), 3000, 4000));
+    let a = analyze_decoded(&decoded, &options, &Control::default()).unwrap();
+    assert_eq!(a.overlay.as_ref().map(|o| o.dimensions()), Some((1200, 1600)));
+    assert_same_tree(&a, &analyze(&y_scene(1.0), &options).unwrap(), scale);
 }
 
 #[test]

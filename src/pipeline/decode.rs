@@ -1,6 +1,7 @@
 //! Decoding uploads: format sniffing, a pixel limit enforced from the header before any image buffer
 //! is allocated, JPEG/TIFF/WebP EXIF orientation applied, and — when the caller needs less than the
-//! full resolution — JPEG decoding at 1/4 scale in the DCT domain.
+//! full resolution — JPEG decoding at 1/4 scale in the DCT domain, or at 1/2 scale as the full
+//! decode's 2×2 means.
 //!
 //! References: the `image` crate's `ImageDecoder::orientation` and `DynamicImage::apply_orientation`
 //! (`decode()` alone ignores EXIF orientation); EXIF 2.32 §4.6.4 tag 0x0112; scaled IDCT as in
@@ -12,7 +13,7 @@ use image::metadata::Orientation;
 use image::{DynamicImage, GrayImage, ImageDecoder, ImageFormat, ImageReader, Limits, RgbImage};
 
 use super::error::PipelineError;
-use super::{Options, OverlayMode};
+use super::{Options, OverlayMode, resize};
 
 /// The formats analysed; others are refused with [`PipelineError::UnsupportedFormat`].
 pub const SUPPORTED_FORMATS: [ImageFormat; 5] =
@@ -69,16 +70,24 @@ pub fn decode_image(bytes: &[u8], limits: &DecodeLimits) -> Result<DecodedImage,
     decode_image_scaled(bytes, limits, 0)
 }
 
-/// [`decode_image`], but a JPEG whose longest side is at least four times `min_long_side_px` is
-/// decoded at 1/4 scale in the DCT domain (0 = always full size). The scaled inverse DCT averages
-/// each 4×4 block as it decodes, so an area downscale of the result to a size ≤
-/// `min_long_side_px` matches an area downscale of the full decode up to rounding (mean difference
-/// 0.26 grey levels on a 12 MP photo, see docs/performance.md), for less decoding work and a
-/// sixteenth of the memory. 1/2 is not used: `jpeg-decoder`'s scalar 4×4 IDCT costs more than
-/// `image`'s full-size AVX2 decode (zune-jpeg), which the cheaper downscale does not repay. 1/8 is
-/// not used either: with 4:2:0 chroma its colours come from 16×16 blocks (mean difference 1.2
-/// grey levels when no downscale follows). The result keeps the upload's size in
-/// `width`/`height`; other formats, CMYK and 16-bit JPEGs decode at full size.
+/// [`decode_image`], but a JPEG is decoded at reduced scale when its longest side stays at least
+/// `min_long_side_px` (0 = always full size), so that an area downscale of the result to a size ≤
+/// `min_long_side_px` matches an area downscale of the full decode up to rounding, for less work
+/// and memory:
+///
+/// - 1/4 when the longest side is at least four times `min_long_side_px`: in the DCT domain, the
+///   scaled inverse DCT averaging each 4×4 block as it decodes (`jpeg-decoder`; mean difference
+///   0.26 grey levels on a 12 MP photo, see docs/performance.md), a sixteenth of the memory;
+/// - 1/2 when it is at least twice (a 12 MP photo for the 1600-px overlay): the full-size decode
+///   (`image`'s zune-jpeg, AVX2) and then its 2×2 means ([`resize::halve_area`]), so that the
+///   analysis and overlay downscales read a quarter of the pixels; before EXIF orientation is
+///   applied, so that it turns a quarter of them. The exact area average of the full decode, to
+///   one rounding. The DCT-domain 1/2 decode (`jpeg-decoder`'s scalar 4×4 IDCT and Huffman
+///   decoding) costs more than the full decode and the 2×2 means together (docs/performance.md).
+///
+/// 1/8 is not used: with 4:2:0 chroma its colours come from 16×16 blocks (mean difference 1.2 grey
+/// levels when no downscale follows). The result keeps the upload's size in `width`/`height`;
+/// other formats decode at full size, and CMYK and 16-bit JPEGs at full size or 1/2.
 pub fn decode_image_scaled(
     bytes: &[u8],
     limits: &DecodeLimits,
@@ -89,9 +98,9 @@ pub fn decode_image_scaled(
     let (width, height) = decoder.dimensions();
     check_size(width, height, limits)?;
     let pixels = u64::from(width) * u64::from(height);
-    if format == ImageFormat::Jpeg
-        && let Some(eighths) = jpeg_scale_eighths(width, height, min_long_side_px)
-        && let Some(decoded) = decode_jpeg_scaled(bytes, pixels, eighths)?
+    let eighths = (format == ImageFormat::Jpeg).then(|| jpeg_scale_eighths(width, height, min_long_side_px)).flatten();
+    if let Some(QUARTER) = eighths
+        && let Some(decoded) = decode_jpeg_scaled(bytes, pixels, QUARTER)?
     {
         return Ok(decoded);
     }
@@ -103,9 +112,17 @@ pub fn decode_image_scaled(
     decoder.set_limits(decoder_limits).map_err(decode_error)?;
     let orientation = decoder.orientation().map_err(decode_error)?;
     let mut image = DynamicImage::from_decoder(decoder).map_err(decode_error)?;
+    let exif = orientation.to_exif();
+    if eighths.is_some() {
+        // 1/2 (or a 1/4 left to the full-size path): the 2×2 means, then the orientation.
+        let mut half = DynamicImage::ImageRgb8(resize::halve_area(&image.into_rgb8()));
+        half.apply_orientation(orientation);
+        let (width, height) = if (5..=8).contains(&exif) { (height, width) } else { (width, height) };
+        return Ok(DecodedImage { rgb: half.into_rgb8(), width, height, orientation: exif, format });
+    }
     image.apply_orientation(orientation);
     let rgb = image.into_rgb8();
-    Ok(DecodedImage { width: rgb.width(), height: rgb.height(), rgb, orientation: orientation.to_exif(), format })
+    Ok(DecodedImage { width: rgb.width(), height: rgb.height(), rgb, orientation: exif, format })
 }
 
 /// What an upload's header says, read without decoding a pixel.
@@ -182,11 +199,16 @@ fn scaled_side(len: u32, eighths: u32) -> u32 {
     (len * eighths).div_ceil(8)
 }
 
-/// The DCT scale in eighths (2, i.e. 1/4) when its longest side stays ≥ `min_long_side_px`, or
-/// `None` for full size (see [`decode_image_scaled`] for why only 1/4).
+/// 1/4 scale, in eighths.
+const QUARTER: u32 = 2;
+/// 1/2 scale, in eighths.
+const HALF: u32 = 4;
+
+/// The smallest scale in eighths ([`QUARTER`] or [`HALF`]) whose longest side stays ≥
+/// `min_long_side_px`, or `None` for full size (see [`decode_image_scaled`] for why these two).
 fn jpeg_scale_eighths(width: u32, height: u32, min_long_side_px: u32) -> Option<u32> {
-    let quarter = 2;
-    (min_long_side_px > 0 && scaled_side(width.max(height), quarter) >= min_long_side_px).then_some(quarter)
+    let long = width.max(height);
+    [QUARTER, HALF].into_iter().find(|&eighths| min_long_side_px > 0 && scaled_side(long, eighths) >= min_long_side_px)
 }
 
 /// Decodes a JPEG at `eighths`/8 scale with EXIF orientation applied; `None` for pixel formats
@@ -511,11 +533,36 @@ mod tests {
                     "{what} {format:?} cut at {cut} of {}: {result:?}",
                     bytes.len()
                 );
-                // The reduced-scale JPEG path checks the same.
-                let scaled = decode_image_scaled(&bytes[..cut], &LIMITS, 16);
-                assert!(matches!(scaled, Err(PipelineError::Truncated(_))), "{what} {format:?} scaled, cut at {cut}");
+                // The reduced-scale JPEG paths check the same: 1/4 (in the DCT domain) and 1/2.
+                let long = whole.as_ref().map_or(0, |d| d.width.max(d.height));
+                for side in [16, long / 2] {
+                    let scaled = decode_image_scaled(&bytes[..cut], &LIMITS, side);
+                    assert!(
+                        matches!(scaled, Err(PipelineError::Truncated(_))),
+                        "{what} {format:?} scaled for {side}, cut at {cut}"
+                    );
+                }
             }
         }
+    }
+
+    #[test]
+    fn jpegs_decode_at_the_smallest_scale_that_covers_the_request() {
+        let jpeg = encoded(ImageFormat::Jpeg);
+        let full = decode_image(&jpeg, &LIMITS).unwrap();
+        for (side, size) in [(0, (64, 48)), (33, (64, 48)), (32, (32, 24)), (17, (32, 24)), (16, (16, 12))] {
+            let d = decode_image_scaled(&jpeg, &LIMITS, side).unwrap();
+            assert_eq!((d.rgb.dimensions(), d.width, d.height), (size, 64, 48), "for {side}");
+        }
+        // 1/2 is the full decode's 2×2 means.
+        let half = decode_image_scaled(&jpeg, &LIMITS, 32).unwrap();
+        assert_eq!(half.rgb, resize::halve_area(&full.rgb));
+        // Odd sides round up, as a DCT-scaled decode's do.
+        let odd = RgbImage::from_fn(65, 49, |x, y| image::Rgb([(x * 3) as u8, (y * 5) as u8, 90]));
+        let mut bytes = Vec::new();
+        odd.write_to(&mut Cursor::new(&mut bytes), ImageFormat::Jpeg).unwrap();
+        let d = decode_image_scaled(&bytes, &LIMITS, 33).unwrap();
+        assert_eq!((d.rgb.dimensions(), d.width, d.height), ((33, 25), 65, 49));
     }
 
     #[test]

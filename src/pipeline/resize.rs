@@ -166,6 +166,66 @@ pub fn downscale_area(photo: &RgbImage, width: u32, height: u32) -> RgbImage {
     RgbImage::from_raw(width, height, out).expect("the buffer has width × height × 3 bytes")
 }
 
+/// `photo` at half size, `⌈w/2⌉ × ⌈h/2⌉`: each output pixel the rounded mean of a 2×2 block (an
+/// odd last column or row is averaged with itself, as a scaled JPEG decode pads its edge blocks).
+/// For even sides this is exactly [`downscale_area`] to half the size, in one pass with 16-bit
+/// sums instead of the general taps: what stands in for a 1/2-scale JPEG decode
+/// ([`decode_image_scaled`](super::decode::decode_image_scaled)), so that the later area downscales
+/// read a quarter of the pixels.
+pub fn halve_area(photo: &RgbImage) -> RgbImage {
+    let (w, h) = photo.dimensions();
+    let (hw, hh) = (w.div_ceil(2), h.div_ceil(2));
+    let src = photo.as_raw();
+    let src_stride = w as usize * 3;
+    let dst_stride = hw as usize * 3;
+    let mut out = vec![0u8; dst_stride * hh as usize];
+    if out.is_empty() {
+        return RgbImage::new(hw, hh);
+    }
+    // Per output row: the two source rows' sums (16 bits), then at every byte the rounded mean of
+    // its sum and the one a pixel to the right (both contiguous loops, which vectorise), then the
+    // means of every second pixel kept, two output pixels at a time.
+    let pairs = (w / 2) as usize;
+    let row_job = |(sum, means): &mut (Vec<u16>, Vec<u8>), (y, out_row): (usize, &mut [u8])| {
+        let top = &src[2 * y * src_stride..][..src_stride];
+        let bottom = if 2 * y + 1 < h as usize { &src[(2 * y + 1) * src_stride..][..src_stride] } else { top };
+        dispatch(
+            #[inline(always)]
+            || {
+                for ((s, &a), &b) in sum.iter_mut().zip(top).zip(bottom) {
+                    *s = u16::from(a) + u16::from(b);
+                }
+                for ((m, &a), &b) in means.iter_mut().zip(sum.iter()).zip(&sum[3..]) {
+                    *m = ((a + b + 2) >> 2) as u8;
+                }
+            },
+        );
+        for (o, m) in out_row[..pairs / 2 * 6].chunks_exact_mut(6).zip(means.chunks_exact(12)) {
+            o[..3].copy_from_slice(&m[..3]);
+            o[3..].copy_from_slice(&m[6..9]);
+        }
+        if pairs % 2 == 1 {
+            let x = pairs - 1;
+            out_row[3 * x..3 * x + 3].copy_from_slice(&means[6 * x..6 * x + 3]);
+        }
+        if w % 2 == 1 {
+            let (o, s) = (&mut out_row[dst_stride - 3..], &sum[src_stride - 3..]);
+            for (o, &s) in o.iter_mut().zip(s) {
+                *o = ((2 * s + 2) >> 2) as u8;
+            }
+        }
+    };
+    // `means` has a row's length; its last pixel (no right-hand neighbour) is never read.
+    let buffers = || (vec![0u16; src_stride], vec![0u8; src_stride]);
+    if rayon::current_thread_index().is_none() && u64::from(w) * u64::from(h) >= PARALLEL_MIN_SOURCE_PIXELS {
+        out.par_chunks_mut(dst_stride).enumerate().for_each_init(buffers, row_job);
+    } else {
+        let mut scratch = buffers();
+        out.chunks_mut(dst_stride).enumerate().for_each(|item| row_job(&mut scratch, item));
+    }
+    RgbImage::from_raw(hw, hh, out).expect("the buffer has ⌈w/2⌉ × ⌈h/2⌉ × 3 bytes")
+}
+
 /// The size of `(w, h)` scaled so that its longest side is `max_side` (rounded, at least 1), or
 /// `None` when it already fits or `max_side` is 0.
 pub fn fit_within(w: u32, h: u32, max_side: u32) -> Option<(u32, u32)> {
@@ -260,6 +320,40 @@ mod tests {
         let small = downscale_area(&photo, 2, 1);
         assert_eq!(small.get_pixel(0, 0).0[0], 30);
         assert_eq!(small.get_pixel(1, 0).0[0], 150);
+    }
+
+    #[test]
+    fn halving_is_the_area_average_of_2x2_blocks() {
+        let mut rng = SplitMix64::new(0x51ed_270b);
+        let mut noise = |w, h| {
+            RgbImage::from_fn(w, h, |_, _| {
+                let [r, g, b, ..] = rng.next_u64().to_le_bytes();
+                Rgb([r, g, b])
+            })
+        };
+        // Even sides: exactly the general area downscale to half the size.
+        for (w, h) in [(402, 116), (2, 2), (64, 48)] {
+            let photo = noise(w, h);
+            assert_eq!(halve_area(&photo), reference(&photo, w / 2, h / 2), "{w}×{h}");
+        }
+        // Odd sides: the last column and row are averaged with themselves.
+        let photo = noise(5, 3);
+        let half = halve_area(&photo);
+        assert_eq!(half.dimensions(), (3, 2));
+        let mean = |points: &[(u32, u32)], c: usize| {
+            let sum: u32 = points.iter().map(|&(x, y)| u32::from(photo.get_pixel(x, y).0[c])).sum();
+            ((4 / points.len() as u32) * sum + 2) >> 2
+        };
+        for c in 0..3 {
+            let at = |x, y| u32::from(half.get_pixel(x, y).0[c]);
+            assert_eq!(at(0, 0), mean(&[(0, 0), (1, 0), (0, 1), (1, 1)], c));
+            assert_eq!(at(2, 0), mean(&[(4, 0), (4, 1)], c));
+            assert_eq!(at(1, 1), mean(&[(2, 2), (3, 2)], c));
+            assert_eq!(at(2, 1), mean(&[(4, 2)], c));
+        }
+        let photo = RgbImage::from_pixel(7, 9, Rgb([255, 7, 0]));
+        assert!(halve_area(&photo).pixels().all(|p| *p == Rgb([255, 7, 0])));
+        assert_eq!(halve_area(&RgbImage::new(1, 1)).dimensions(), (1, 1));
     }
 
     #[test]
