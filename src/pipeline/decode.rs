@@ -79,11 +79,13 @@ pub fn decode_image(bytes: &[u8], limits: &DecodeLimits) -> Result<DecodedImage,
 ///   scaled inverse DCT averaging each 4×4 block as it decodes (`jpeg-decoder`; mean difference
 ///   0.26 grey levels on a 12 MP photo, see docs/performance.md), a sixteenth of the memory;
 /// - 1/2 when it is at least twice (a 12 MP photo for the 1600-px overlay): the full-size decode
-///   (`image`'s zune-jpeg, AVX2) and then its 2×2 means ([`resize::halve_area`]), so that the
-///   analysis and overlay downscales read a quarter of the pixels; before EXIF orientation is
-///   applied, so that it turns a quarter of them. The exact area average of the full decode, to
-///   one rounding. The DCT-domain 1/2 decode (`jpeg-decoder`'s scalar 4×4 IDCT and Huffman
-///   decoding) costs more than the full decode and the 2×2 means together (docs/performance.md).
+///   (`image`'s zune-jpeg, AVX2) and then its 2×2 means ([`resize::halve_area`]), before EXIF
+///   orientation is applied (which then turns a quarter of the pixels), so that the analysis and
+///   overlay downscales read a quarter of the pixels and the full-size buffer is freed before the
+///   analysis. A further area downscale of it differs from the full decode's where an output
+///   window splits a 2×2 block (0.22 grey levels on average on a 12 MP photo, as the 1/4 scale's
+///   0.26). The DCT-domain 1/2 decode (`jpeg-decoder`'s scalar 4×4 IDCT and Huffman decoding)
+///   costs more than the full decode and the 2×2 means together (docs/performance.md).
 ///
 /// 1/8 is not used: with 4:2:0 chroma its colours come from 16×16 blocks (mean difference 1.2 grey
 /// levels when no downscale follows). The result keeps the upload's size in `width`/`height`;
