@@ -140,7 +140,7 @@ fn whole_request(c: &mut Criterion) {
                     })
                 });
             }
-            // JSON without the overlay, the JPEG decoded at the smallest DCT scale that
+            // JSON without the overlay, the JPEG decoded at the smallest scale that
             // covers the analysis size (what the service does once `analyze` takes the frame).
             let pairs = [("preset", params::RawValue::Text(name)), ("overlay", params::RawValue::Text("none"))];
             let options = params::options_from_pairs(pairs).unwrap();

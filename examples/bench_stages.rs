@@ -5,7 +5,7 @@
 //! cargo run --release --example bench_stages -- stages IMAGE... [--runs 51] [--mask-dir DIR]
 //! cargo run --release --example bench_stages -- overlay IMAGE [--runs 11]   # downscale methods
 //! cargo run --release --example bench_stages -- png IMAGE [--runs 11]       # PNG settings
-//! cargo run --release --example bench_stages -- decode IMAGE [--runs 11]       # full and DCT-scaled decode
+//! cargo run --release --example bench_stages -- decode IMAGE [--runs 11]       # full and scaled decode
 //! cargo run --release --example bench_stages -- fixture IN OUT.jpg WIDTH HEIGHT  # as benches/pipeline.rs
 //! cargo run --release --example bench_stages -- loop IMAGE [--runs 200] [--preset default] [--scaled] [--pool] [--portable|--avx2]  # for profilers
 //! cargo run --release --example bench_stages -- digest IMAGE... [--pool] [--portable|--avx2]  # a hash of every stage's output, per preset and size
@@ -125,9 +125,9 @@ fn stages(path: &Path, runs: usize, mask_dir: Option<&Path>) {
     }
 }
 
-/// [`whole_request`] with decode-time downscaling: the JPEG decoded at the smallest DCT scale that
-/// still covers the analysis and overlay sizes, then analysed in the upload's frame
-/// (`analyze_decoded`), exactly as `POST /v1/analyze` does.
+/// [`whole_request`] with decode-time downscaling: the JPEG decoded at the smallest scale (1/4 in
+/// the DCT domain, or 1/2) that still covers the analysis and overlay sizes, then analysed in the
+/// upload's frame (`analyze_decoded`), exactly as `POST /v1/analyze` does.
 fn whole_request_scaled(bytes: &[u8], options: &Options) -> Vec<u8> {
     let started = Instant::now();
     let decoded = decode_image_scaled(bytes, &LIMITS, required_long_side_px(options)).unwrap();
@@ -289,7 +289,8 @@ fn decode_only(path: &Path, runs: usize) {
     let name = format!("{w}x{h}");
     let t = median_ms(runs, || decode_image(&bytes, &LIMITS).unwrap());
     emit(&name, "-", "decode", t, runs, json!({"bytes": bytes.len()}));
-    // DCT-scaled decodes, and how far their area downscale is from the full decode's.
+    // Scaled decodes (1/2 for the 1600-px overlay, 1/4 in the DCT domain for the 512-px analysis),
+    // and how far their area downscale is from the full decode's.
     for side in [1600u32, 512] {
         let scaled = decode_image_scaled(&bytes, &LIMITS, side).unwrap();
         let t = median_ms(runs, || decode_image_scaled(&bytes, &LIMITS, side).unwrap());
