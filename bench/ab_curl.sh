@@ -11,6 +11,8 @@
 # inline), and the server's VmHWM. Needs the bodies `bench/load.sh` writes to target/load (or
 # `bench_stages fixture`, as there).
 set -euo pipefail
+# The URLs below are passed unquoted (one word each): no glob may expand the `?` in them.
+set -f
 cd "$(dirname "$0")/.."
 ROUNDS=5
 SMALL_N=150
@@ -26,6 +28,7 @@ while [[ $# -gt 0 ]]; do
     *) BINS+=("$1"); shift ;;
   esac
 done
+[[ ${#BINS[@]} -gt 0 ]] || { echo "usage: bench/ab_curl.sh [--rounds N] [--small N] [--large N] [--port P] BIN_A [BIN_B …]" >&2; exit 2; }
 SMALL=target/load/photo_384x512.jpg
 LARGE=target/load/photo_4000x3000.jpg
 for f in "$SMALL" "$LARGE"; do
@@ -41,19 +44,25 @@ for round in $(seq "$ROUNDS"); do
   for bin in "${BINS[@]}"; do
     "$bin" serve --addr "127.0.0.1:$PORT" > /dev/null 2>&1 &
     pid=$!
-    for _ in $(seq 100); do curl -fsS "http://127.0.0.1:$PORT/healthz" > /dev/null 2>&1 && break; sleep 0.1; done
+    trap 'kill "$pid" 2> /dev/null || true' EXIT
+    up=
+    for _ in $(seq 100); do curl -fsS "http://127.0.0.1:$PORT/healthz" > /dev/null 2>&1 && { up=1; break; }; sleep 0.1; done
+    [[ -n "$up" ]] || { echo "$bin did not answer /healthz on port $PORT" >&2; exit 1; }
     t0=$(date +%s.%N)
     clients=()
     for _ in 1 2 3 4; do
       # shellcheck disable=SC2046
-      curl -s -H 'Content-Type: image/jpeg' --data-binary "@$SMALL" $(urls "$SMALL_N") > /dev/null &
+      # --fail: a refused request (413, 503) is an error, not a fast success.
+      curl -sf -H 'Content-Type: image/jpeg' --data-binary "@$SMALL" $(urls "$SMALL_N") > /dev/null &
       clients+=($!)
     done
-    wait "${clients[@]}"
+    for c in "${clients[@]}"; do
+      wait "$c" || { echo "$bin: a 384×512 request failed (curl exit $?)" >&2; exit 1; }
+    done
     t1=$(date +%s.%N)
     rps=$(python3 -c "print('%.1f' % (4 * $SMALL_N / ($t1 - $t0)))")
     # shellcheck disable=SC2046
-    p50=$(curl -s -w '%{time_total}\n' -H 'Content-Type: image/jpeg' --data-binary "@$LARGE" $(urls "$LARGE_N") \
+    p50=$(curl -sf -w '%{time_total}\n' -H 'Content-Type: image/jpeg' --data-binary "@$LARGE" $(urls "$LARGE_N") \
       | sort -n | awk '{a[NR] = $1} END {printf "%.1f", 1000 * (NR % 2 ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2)}')
     hwm=$(awk '/VmHWM/ {printf "%.0f", $2 / 1024}' "/proc/$pid/status")
     kill "$pid"; wait "$pid" 2> /dev/null || true

@@ -39,13 +39,13 @@ echo "load: $(uptime)"
 if [[ "$TOOL" == perf ]]; then
   cargo build --release --quiet --example bench_stages
   perf record -e cpu-clock -F 2000 -o "$OUT/perf.data" -- \
-    "$TARGET/release/examples/bench_stages" loop "$IMAGE" --preset "$PRESET" "${MODEL[@]}" --runs "${RUNS:-300}" $POOL 2>&1 | grep -v '^\[' || true
+    "$TARGET/release/examples/bench_stages" loop "$IMAGE" --preset "$PRESET" ${MODEL[@]+"${MODEL[@]}"} --runs "${RUNS:-300}" $POOL 2>&1 | grep -v '^\[' || true
   perf report -i "$OUT/perf.data" --no-children --sort symbol --stdio 2>/dev/null \
     | grep -v '^#' | grep -v '^$' | head -30
 else
   CARGO_PROFILE_RELEASE_DEBUG=true CARGO_TARGET_DIR="$TARGET/profiling" \
     cargo build --release --quiet --example bench_stages
   valgrind --tool=callgrind --callgrind-out-file="$OUT/callgrind.out" \
-    "$TARGET/profiling/release/examples/bench_stages" loop "$IMAGE" --preset "$PRESET" "${MODEL[@]}" --runs "${RUNS:-5}" $POOL 2>&1 | tail -3
+    "$TARGET/profiling/release/examples/bench_stages" loop "$IMAGE" --preset "$PRESET" ${MODEL[@]+"${MODEL[@]}"} --runs "${RUNS:-5}" $POOL 2>&1 | tail -3
   callgrind_annotate "$OUT/callgrind.out" 2>/dev/null | head -45
 fi

@@ -153,7 +153,7 @@ fn a_door_frames_edge_beside_a_y_is_not_a_branch() {
     let options = skeleton_options();
     assert_y(&analyze(&photo, &options).unwrap(), 1.0);
     let mut without = options;
-    without.skeleton.evidence.lone_pole = false;
+    without.skeleton.evidence.lone_pole_px = f64::INFINITY;
     assert_eq!(analyze(&photo, &without).unwrap().branches.len(), 3);
 }
 

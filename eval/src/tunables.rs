@@ -28,7 +28,7 @@ const TUNABLES: [(&str, Setter); 20] = [
     ("skeleton.evidence.min_aspect", |s, v| s.evidence.min_aspect = v),
     ("skeleton.evidence.min_tree_px", |s, v| s.evidence.min_tree_px = v),
     ("skeleton.evidence.max_edge_share", |s, v| s.evidence.max_edge_share = v),
-    ("skeleton.evidence.lone_pole", |s, v| s.evidence.lone_pole = v != 0.0),
+    ("skeleton.evidence.lone_pole_px", |s, v| s.evidence.lone_pole_px = v),
 ];
 
 /// Every tunable's name, for error messages.
@@ -85,14 +85,10 @@ mod tests {
     #[test]
     fn every_named_tunable_is_set_and_others_are_refused() {
         for name in names() {
-            // 7 for the numbers; 0 for a switch that is on by default.
-            let changes = |value: &str| {
-                let mut o = Options::preset(plantbranch::pipeline::Preset::Default);
-                let before = o.skeleton;
-                apply(&mut o, name, value).unwrap();
-                o.skeleton != before
-            };
-            assert!(changes("7") || changes("0"), "{name} changed nothing");
+            let mut o = Options::preset(plantbranch::pipeline::Preset::Default);
+            let before = o.skeleton;
+            apply(&mut o, name, "7").unwrap();
+            assert_ne!(o.skeleton, before, "{name} changed nothing");
         }
         assert!(
             apply(&mut Options::preset(plantbranch::pipeline::Preset::Default), "skeleton.graph.nope", "1")

@@ -383,11 +383,12 @@ fn bmp_missing(b: &[u8]) -> Option<&'static str> {
     };
     let array = match compression {
         // BI_RGB, BI_BITFIELDS, BI_ALPHABITFIELDS: rows of `bits × width` padded to 4 bytes.
-        0 | 3 | 6 => (bits * width).div_ceil(32) * 4 * height,
+        // Saturating: the header's sides and depth are the upload's, up to 2³¹ × 2³¹ × 65535 bits.
+        0 | 3 | 6 => bits.saturating_mul(width).div_ceil(32).saturating_mul(4).saturating_mul(height),
         // RLE and the rest: the size the header declares (0 when it declares none).
         _ => declared,
     };
-    ((b.len() as u64) < u64::from(offset) + array).then_some(PIXELS)
+    ((b.len() as u64) < u64::from(offset).saturating_add(array)).then_some(PIXELS)
 }
 
 /// What a TIFF lacks (`None` when its first IFD and the strips or tiles it lists fit). BigTIFF
@@ -565,6 +566,23 @@ mod tests {
         odd.write_to(&mut Cursor::new(&mut bytes), ImageFormat::Jpeg).unwrap();
         let d = decode_image_scaled(&bytes, &LIMITS, 33).unwrap();
         assert_eq!((d.rgb.dimensions(), d.width, d.height), ((33, 25), 65, 49));
+    }
+
+    #[test]
+    fn a_bmp_header_declaring_huge_sides_is_truncated_not_an_overflow() {
+        // Found by the fuzzer: 2³¹-px sides at 65535 bits a pixel overflowed the pixel array's size.
+        let mut bmp = vec![0u8; 64];
+        bmp[..2].copy_from_slice(b"BM");
+        bmp[10..14].copy_from_slice(&54u32.to_le_bytes());
+        bmp[14..18].copy_from_slice(&40u32.to_le_bytes());
+        bmp[18..22].copy_from_slice(&0x7fff_ffffu32.to_le_bytes());
+        bmp[22..26].copy_from_slice(&0x8000_0001u32.to_le_bytes());
+        bmp[28..30].copy_from_slice(&u16::MAX.to_le_bytes());
+        assert_eq!(bmp_missing(&bmp), Some("the end of its pixel array"));
+        assert!(decode_image(&bmp, &LIMITS).is_err());
+        // The fuzzer's input itself, kept as a seed.
+        let found = include_bytes!("../../fuzz/seeds/decode_analyze/bmp_huge_sides_overflow.bmp");
+        assert!(decode_image(found, &LIMITS).is_err());
     }
 
     #[test]

@@ -178,7 +178,7 @@ pub const SKELETON_OPTIONS: SkeletonOptions = SkeletonOptions {
         min_aspect: 6.0,
         min_tree_px: 60.0,
         max_edge_share: 0.5,
-        lone_pole: true,
+        lone_pole_px: 100.0,
     },
 };
 

@@ -54,8 +54,9 @@ pub struct EvidenceOptions {
     /// A path more than this share of whose samples lie on a step edge rather than a ridge is
     /// dropped ([`is_edge`]); 1 keeps every path.
     pub max_edge_share: f64,
-    /// Whether [`is_lone_pole`] applies.
-    pub lone_pole: bool,
+    /// A path standing alone that is at least this long, enters from the border and is straight is
+    /// a pole ([`is_lone_pole`]); infinity keeps every path.
+    pub lone_pole_px: f64,
 }
 
 /// Largest distance of `points` from the chord `points[0]`–last, pixels.
@@ -116,12 +117,13 @@ pub fn is_man_made(points: &[Point], photo: &RgbImage, width_px: f64, options: &
 }
 
 /// Whether `points` (a path standing alone: no parent, no branch growing from it) is a pole or a
-/// frame's edge rather than a branch: at least `man_made_px` long, with an end within `border_px`
+/// frame's edge rather than a branch: at least `lone_pole_px` long, with an end within `border_px`
 /// of the photo's border, and straight (as [`is_man_made`] has it) over its middle 80 %, whatever
 /// its colour. A branch that enters the photo grows branches of its own, and one that bends at an
 /// end (a frame's edge meeting the floor) is still straight between.
 pub fn is_lone_pole(points: &[Point], photo: &RgbImage, options: &EvidenceOptions) -> bool {
-    if points.len() < 2 || !options.lone_pole {
+    let length: f64 = points.windows(2).map(|w| w[0].distance(w[1])).sum();
+    if points.len() < 2 || length < options.lone_pole_px {
         return false;
     }
     let (w, h) = (f64::from(photo.width()) - 1.0, f64::from(photo.height()) - 1.0);
@@ -131,9 +133,6 @@ pub fn is_lone_pole(points: &[Point], photo: &RgbImage, options: &EvidenceOption
         return false;
     }
     let samples = sample(points, 1.0);
-    if ((samples.len() - 1) as f64) < options.man_made_px {
-        return false;
-    }
     let trim = samples.len() / 10;
     is_straight(&samples[trim..samples.len() - trim], options.straight_share)
 }
@@ -232,7 +231,7 @@ mod tests {
         min_aspect: 0.0,
         min_tree_px: 20.0,
         max_edge_share: 0.5,
-        lone_pole: true,
+        lone_pole_px: 100.0,
     };
 
     #[test]
@@ -241,12 +240,15 @@ mod tests {
         // From the top border down, bending along the floor at its lower end (a door frame's edge).
         let frame = [Point::new(40.0, 0.0), Point::new(41.0, 270.0), Point::new(44.0, 280.0), Point::new(60.0, 281.0)];
         assert!(is_lone_pole(&frame, &photo, &OPTIONS));
-        let off = EvidenceOptions { lone_pole: false, ..OPTIONS };
+        let off = EvidenceOptions { lone_pole_px: f64::INFINITY, ..OPTIONS };
         assert!(!is_lone_pole(&frame, &photo, &off));
         let inner = [Point::new(40.0, 30.0), Point::new(41.0, 200.0)];
         assert!(!is_lone_pole(&inner, &photo, &OPTIONS), "no end at the border");
         let short = [Point::new(40.0, 0.0), Point::new(41.0, 90.0)];
-        assert!(!is_lone_pole(&short, &photo, &OPTIONS), "shorter than man_made_px");
+        assert!(!is_lone_pole(&short, &photo, &OPTIONS), "shorter than lone_pole_px");
+        // 96 px in eight segments of 12 px (sampled at 1 px, each rounds up: the length is summed).
+        let pieces: Vec<Point> = (0..=8).map(|k| Point::new(40.0, 12.0 * f64::from(k))).collect();
+        assert!(!is_lone_pole(&pieces, &photo, &OPTIONS), "96 px is shorter than 100");
         let bent: Vec<Point> = (0..=20)
             .map(|k| {
                 let t = f64::from(k) / 20.0;

@@ -52,6 +52,7 @@ impl SkeletonOptions {
         o.evidence.border_px = px(o.evidence.border_px);
         o.evidence.min_branch_px = px(o.evidence.min_branch_px);
         o.evidence.min_tree_px = px(o.evidence.min_tree_px);
+        o.evidence.lone_pole_px = px(o.evidence.lone_pole_px);
         o
     }
 }
@@ -149,10 +150,11 @@ pub fn trace_branches(
     for k in 0..traced.len() {
         keep[k] = keep[k] && tree_length[&root[k]] >= ev.min_tree_px;
     }
-    // A kept path standing alone (no kept parent, no kept branch growing from it).
+    // A kept path standing alone: no kept parent, and nothing of branch length growing from it
+    // (whether or not the blob, colour or edge rules kept that child: a stem's leaves may all go).
     let mut has_child = vec![false; traced.len()];
-    for k in (0..traced.len()).filter(|&k| keep[k]) {
-        if let Some(q) = parent[k] {
+    for k in (0..traced.len()).filter(|&k| length(k) >= ev.min_branch_px) {
+        if let Some(q) = traced[k].parent {
             has_child[q] = true;
         }
     }
