@@ -357,6 +357,21 @@ mod tests {
     }
 
     #[test]
+    fn halve_area_in_parallel_equals_serial() {
+        // 2049 × 2049 ≥ PARALLEL_MIN_SOURCE_PIXELS: outside a pool the rows go to rayon, inside a
+        // one-thread pool (as the service runs) they are serial. Odd sides take the edge paths.
+        let photo = RgbImage::from_fn(2049, 2049, |x, y| {
+            let v = x.wrapping_mul(2_654_435_761).wrapping_add(y.wrapping_mul(40_503));
+            Rgb([(v >> 3) as u8, (v >> 11) as u8, (v >> 19) as u8])
+        });
+        assert!(u64::from(photo.width()) * u64::from(photo.height()) >= PARALLEL_MIN_SOURCE_PIXELS);
+        let parallel = halve_area(&photo);
+        let serial = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(|| halve_area(&photo));
+        assert_eq!(parallel.dimensions(), (1025, 1025));
+        assert!(parallel == serial);
+    }
+
+    #[test]
     fn fit_within_keeps_the_aspect() {
         assert_eq!(fit_within(4000, 3000, 1600), Some((1600, 1200)));
         assert_eq!(fit_within(384, 512, 1600), None);
