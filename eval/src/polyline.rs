@@ -21,11 +21,6 @@ pub fn tolerance_px(width: u32, height: u32) -> f64 {
     (0.006 * f64::from(width).hypot(f64::from(height))).max(6.0)
 }
 
-/// Length of a polyline, pixels.
-pub fn path_length_px(polyline: &[Point]) -> f64 {
-    polyline.windows(2).map(|w| w[0].distance(w[1])).sum()
-}
-
 /// Samples of a polyline every ≤ `step_px`: the midpoints of equal pieces of each segment, each
 /// with the length it stands for (they sum to the polyline's length).
 pub fn sample_polyline(polyline: &[Point], step_px: f64) -> Vec<(Point, f64)> {

@@ -8,12 +8,12 @@
 //! --nocapture` prints the table. Raise them when the detector improves, never above the measured
 //! value. `cargo run --profile test -p plantbranch-eval --bin families` prints the reporting table.
 
+use plantbranch::pipeline::definitions::polyline_length;
 use plantbranch::pipeline::{Model, Options, Preset};
 use plantbranch_eval::families::{
     FAMILY_SIZE, FAMILY_TABLE_HEADER, Family, FamilyScene, MIN_LENGTH_FRACTION, MIN_VISIBLE_FRACTION, all_family_specs,
     evaluate_families, family_specs, markdown_family_row,
 };
-use plantbranch_eval::polyline::path_length_px;
 use plantbranch_eval::{LIGHT_LEVELS, REPORTING_SEEDS, TUNING_SEEDS, check_tuning_seed};
 
 const SCENES: usize = 2;
@@ -113,7 +113,7 @@ fn the_ground_truth_keeps_its_rules() {
                 assert!(points.iter().all(|p| (0.0..w).contains(&p.x) && (0.0..h).contains(&p.y)), "{what} #{k}");
                 if b.scored {
                     assert!(b.visible_fraction >= MIN_VISIBLE_FRACTION);
-                    let length = path_length_px(&points);
+                    let length = polyline_length(&points);
                     assert!(length >= MIN_LENGTH_FRACTION * h - 1e-9, "{what} #{k}: {length}");
                     let (a, z) = (points[0], points[points.len() - 1]);
                     let bow = points.iter().map(|p| p.distance_to_segment(a, z)).fold(0.0, f64::max);

@@ -4,7 +4,7 @@
 //! branch's points are ordered and one line fitted, points far from it dropped. The fit is a total
 //! least-squares line (principal axis of the points), refitted once after the outliers are dropped.
 
-use super::definitions::{Point, direction_deg};
+use super::definitions::{Point, direction_deg, polyline_length};
 use super::hough::HoughSegment;
 
 /// Tunables of [`cluster_lines`].
@@ -73,7 +73,7 @@ impl Branch {
 
     /// Length along the polyline, pixels (`length_px` is the chord).
     pub fn path_length_px(&self) -> f64 {
-        self.polyline.windows(2).map(|w| w[0].distance(w[1])).sum()
+        polyline_length(&self.polyline)
     }
 
     /// Segment length in pixels.

@@ -87,6 +87,11 @@ impl Point {
     }
 }
 
+/// Length along the polyline `points`, pixels (0 for fewer than two points).
+pub fn polyline_length(points: &[Point]) -> f64 {
+    points.windows(2).map(|w| w[0].distance(w[1])).sum()
+}
+
 /// The direction of the segment from `a` to `b` as `angle_deg` (0° right, 90° up, in `[0, 180)`).
 pub fn direction_deg(a: Point, b: Point) -> f64 {
     // Image y grows downwards, so "up" is −y.

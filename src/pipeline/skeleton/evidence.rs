@@ -29,7 +29,7 @@
 use image::RgbImage;
 
 use crate::pipeline::colour::is_plant_coloured;
-use crate::pipeline::definitions::Point;
+use crate::pipeline::definitions::{Point, polyline_length};
 use crate::pipeline::gray::RGB2GRAY_WEIGHTS;
 
 /// Tunables of [`is_man_made`] and of the length rules. Lengths are pixels of the analysed image.
@@ -65,6 +65,12 @@ fn deviation_from_chord(points: &[Point]) -> f64 {
     points.iter().map(|p| p.distance_to_segment(a, b)).fold(0.0, f64::max)
 }
 
+/// Whether `p` lies within `border_px` of the left, top, right and bottom border of `photo`.
+fn near_border(p: &Point, photo: &RgbImage, border_px: f64) -> [bool; 4] {
+    let (w, h) = (f64::from(photo.width()) - 1.0, f64::from(photo.height()) - 1.0);
+    [p.x <= border_px, p.y <= border_px, p.x >= w - border_px, p.y >= h - border_px]
+}
+
 /// Whether `points` lie within `share` of their chord's length (and at least 1.5 px) of it.
 fn is_straight(points: &[Point], share: f64) -> bool {
     let chord = points[0].distance(points[points.len() - 1]);
@@ -77,11 +83,7 @@ pub fn is_man_made(points: &[Point], photo: &RgbImage, width_px: f64, options: &
     if points.len() < 2 {
         return false;
     }
-    let (w, h) = (f64::from(photo.width()) - 1.0, f64::from(photo.height()) - 1.0);
-    let near = |p: &Point| -> [bool; 4] {
-        let b = options.border_px;
-        [p.x <= b, p.y <= b, p.x >= w - b, p.y >= h - b]
-    };
+    let near = |p: &Point| near_border(p, photo, options.border_px);
     let samples = sample(points, 1.0);
     if samples.iter().filter(|p| near(p).iter().any(|&n| n)).count() * 2 > samples.len() {
         // Along the photo's (or a case's) edge for most of its length: a frame, straight or not.
@@ -101,7 +103,7 @@ pub fn is_man_made(points: &[Point], photo: &RgbImage, width_px: f64, options: &
     if points.windows(2).any(|w| w[0].distance(w[1]) >= options.man_made_px && not_plant(&sample(w, 1.0))) {
         return true;
     }
-    let length: f64 = points.windows(2).map(|w| w[0].distance(w[1])).sum();
+    let length = polyline_length(points);
     // The last pixels before a junction bend into it whatever meets there: judged without them.
     let trim = (samples.len() / 10).min(8);
     if !is_straight(&samples[trim..samples.len() - trim], options.straight_share) {
@@ -122,13 +124,10 @@ pub fn is_man_made(points: &[Point], photo: &RgbImage, width_px: f64, options: &
 /// its colour. A branch that enters the photo grows branches of its own, and one that bends at an
 /// end (a frame's edge meeting the floor) is still straight between.
 pub fn is_lone_pole(points: &[Point], photo: &RgbImage, options: &EvidenceOptions) -> bool {
-    let length: f64 = points.windows(2).map(|w| w[0].distance(w[1])).sum();
-    if points.len() < 2 || length < options.lone_pole_px {
+    if points.len() < 2 || polyline_length(points) < options.lone_pole_px {
         return false;
     }
-    let (w, h) = (f64::from(photo.width()) - 1.0, f64::from(photo.height()) - 1.0);
-    let b = options.border_px;
-    let at_border = |p: &Point| p.x <= b || p.y <= b || p.x >= w - b || p.y >= h - b;
+    let at_border = |p: &Point| near_border(p, photo, options.border_px).contains(&true);
     if !at_border(&points[0]) && !at_border(&points[points.len() - 1]) {
         return false;
     }
