@@ -3,9 +3,9 @@
 //!
 //! Fixtures are in `tests/fixtures/reference/`, copied from the shared reference set (see the README
 //! there): `STEM.gray.npy`, `STEM.paper_frangi_{dark,bright}.npy`, `golden_values.json`, and
-//! `STEM.skimage_hessian_s1_crop160.npy`, which is rows 0..160 × columns 0..160 (the top-left corner,
-//! two true image borders) of `STEM.skimage_hessian_s1.npy`, 3×160×160 `[Hrr, Hrc, Hcc]`, cropped
-//! from the full-image result.
+//! `STEM.skimage_hessian_s{1,4}_crop160.npy`, which are rows 0..160 × columns 0..160 (the top-left
+//! corner, two true image borders) of `STEM.skimage_hessian_s{1,4}.npy`, 3×160×160
+//! `[Hrr, Hrc, Hcc]`, cropped from the full-image result.
 
 use std::path::PathBuf;
 
@@ -13,7 +13,7 @@ use image::{ImageBuffer, Luma};
 use plantbranch::npy::read_npy;
 use plantbranch::pipeline::definitions::{GrayF32, RidgePolarity};
 use plantbranch::pipeline::vesselness::hessian::{Execution, PARALLEL_MIN_PIXELS, hessian};
-use plantbranch::pipeline::vesselness::kernels::{Border, ScaleKernels};
+use plantbranch::pipeline::vesselness::kernels::{Border, Derivatives, ScaleKernels};
 use plantbranch::pipeline::vesselness::{FrangiOptions, KernelStyle, StructureConstant, frangi, frangi::frangi_with};
 use serde_json::Value;
 
@@ -161,6 +161,7 @@ fn skimage_sigma1_kernels() -> ScaleKernels {
         first: compose(&d1, &g),
         second: compose(&d1, &d1),
         border: Border::Reflect,
+        derivatives: Derivatives::Separable,
     }
 }
 
@@ -221,6 +222,37 @@ fn hessian_agrees_with_scikit_image() {
 }
 
 #[test]
+fn large_scale_hessian_agrees_with_scikit_image() {
+    // skimage hessian_matrix(gray, sigma=4, …) (no σ² factor: ours ÷ 16). At σ = 4 our zero-sum
+    // Hessian differentiates the smoothed image (central differences); the separable zero-sum
+    // kernels at σ = 4 are the other discretisation of the same operator. Both are compared
+    // ≥ 16 px (4σ) from the border, in % of max|H|: measured ≤ 0.26 % (differences) and ≤ 0.52 %
+    // (separable) on these photos; three-point differences were 3.9 % off on the cross term.
+    for stem in STEMS {
+        let gray = load_image(&format!("{stem}.gray.npy"));
+        let differences = ScaleKernels::zero_sum(4.0);
+        assert_eq!(differences.derivatives, Derivatives::SmoothedDifferences);
+        let unscale = |h: &GrayF32| map(h, |v| v / 16.0);
+        let ours = hessian(&gray, &differences, Execution::Serial);
+        let separable = hessian(&gray, &ScaleKernels::zero_sum_separable(4.0), Execution::Serial);
+        let (shape, skimage) = load_npy(&format!("{stem}.skimage_hessian_s4_crop160.npy"));
+        let n = shape[1];
+        let planes =
+            [(&ours.yy, &separable.yy, "Hrr"), (&ours.xy, &separable.xy, "Hrc"), (&ours.xx, &separable.xx, "Hcc")];
+        for (plane, (ours, separable, name)) in planes.into_iter().enumerate() {
+            let want = &skimage[plane * n * n..(plane + 1) * n * n];
+            let (_, differences, scale) = compare_crop(&unscale(ours), want, n, 16);
+            let (_, kernels, _) = compare_crop(&unscale(separable), want, n, 16);
+            let (differences, kernels) = (100.0 * differences / scale, 100.0 * kernels / scale);
+            println!(
+                "{stem} {name}: max diff ≥ 16 px from the border, smoothed differences {differences:.2}%, separable kernels {kernels:.2}% of max|H| {scale:.2}"
+            );
+            assert!(differences <= 0.5, "{stem} {name}: {differences}% (separable {kernels}%)");
+        }
+    }
+}
+
+#[test]
 fn bar_widths_score_alike_with_scale_normalised_kernels() {
     // golden_values.json "bars": 1 − Σ_k exp(−(col − c_k)²/(2 w_k²)), × 255 for our grey scale (with
     // c Auto the scale does not matter); scikit-image 0.26 scores 0.86/0.41/0.05/0.004.
@@ -256,12 +288,20 @@ fn flat_images_have_no_vesselness() {
 #[test]
 fn polarity_is_symmetric() {
     let gray = load_image("original_img.gray.npy");
-    // Zero-sum kernels ignore the offset, so inverting the grey scale swaps the polarities.
+    // Zero-sum kernels ignore the offset, so inverting the grey scale swaps the polarities, up to
+    // rounding: 255 − I is rounded in f32 (the grey levels are fractional), and at σ = 4 the
+    // smoothed image (|S| ≤ 128 once centred) is differenced, which keeps its rounding — 1.6e-5
+    // of V measured (σ = 1, 2 alone: below 1e-6).
+    let dark = frangi(&gray, &ours(&[1.0, 2.0], RidgePolarity::Dark));
+    let bright = frangi(&map(&gray, |v| 255.0 - v), &ours(&[1.0, 2.0], RidgePolarity::Bright));
+    let diff = max_abs_diff(dark.as_raw(), bright.as_raw());
+    println!("ZeroSum σ = 1, 2: max |Dark(I) − Bright(255 − I)| = {diff:.2e}");
+    assert!(diff <= 1e-6, "{diff}");
     let dark = frangi(&gray, &ours(&[1.0, 2.0, 4.0], RidgePolarity::Dark));
     let bright = frangi(&map(&gray, |v| 255.0 - v), &ours(&[1.0, 2.0, 4.0], RidgePolarity::Bright));
     let diff = max_abs_diff(dark.as_raw(), bright.as_raw());
-    println!("ZeroSum: max |Dark(I) − Bright(255 − I)| = {diff:.2e}");
-    assert!(diff <= 1e-6, "{diff}");
+    println!("ZeroSum σ = 1, 2, 4: max |Dark(I) − Bright(255 − I)| = {diff:.2e}");
+    assert!(diff <= 5e-5, "{diff}");
     // Kroon's kernels respond to the offset, so the symmetry is with −I.
     let dark = frangi(&gray, &paper(RidgePolarity::Dark));
     let bright = frangi(&map(&gray, |v| -v), &paper(RidgePolarity::Bright));

@@ -34,11 +34,13 @@ const fn floors(length_recall: f64, length_precision: f64, branch_recall: f64, m
 
 /// `model=skeleton`, `default` preset, per family in [`Family::ALL`] order (measured at 5e84dd4, the blob rule).
 const SKELETON_FLOORS: [Floors; 5] = [
-    floors(0.61, 0.76, 0.57, 2.4), // potted: measured 0.662 / 0.815 / 0.625 / 1.17
+    // potted: measured 0.569 / 0.877 / 0.625 / 0.67 since σ = 4 differentiates the smoothed
+    // image (0.662 / 0.815 / 0.625 / 1.17 before; the 12-scene reporting set 0.781 → 0.776)
+    floors(0.52, 0.76, 0.57, 2.4),
     floors(0.79, 0.95, 0.57, 6.8), // orchard-sky: 0.845 / 1.000 / 0.623 / 4.83
-    floors(0.47, 0.61, 0.31, 6.0), // orchard-row: 0.521 / 0.667 / 0.366 / 4.17
-    floors(0.50, 0.72, 0.33, 5.8), // vine: 0.547 / 0.772 / 0.389 / 4.00
-    floors(0.89, 0.88, 0.57, 2.8), // shrub: 0.944 / 0.936 / 0.629 / 1.50
+    floors(0.47, 0.61, 0.31, 6.0), // orchard-row: 0.529 / 0.664 / 0.374 / 4.33
+    floors(0.50, 0.72, 0.33, 5.8), // vine: 0.550 / 0.766 / 0.352 / 3.67
+    floors(0.89, 0.88, 0.57, 2.8), // shrub: 0.923 / 0.935 / 0.629 / 1.67
 ];
 // Before the step-edge rule of the skeleton's evidence (1aee7ee) they were measured at
 // potted 0.753 / 0.527 / 0.750 / 9.83, orchard-sky 0.863 / 0.855 / 0.642 / 1.33, orchard-row

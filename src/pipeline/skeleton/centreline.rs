@@ -28,7 +28,8 @@ pub const RING: [(i32, i32); 8] = [(0, -1), (1, -1), (1, 0), (1, 1), (0, 1), (-1
 pub fn hysteresis_mask(vesselness: &GrayF32, level: f32, options: &CentrelineOptions) -> Mask {
     let (w, h) = vesselness.dimensions();
     let low = level * options.low_ratio;
-    let weak = Mask::from_fn(w, h, |x, y| image::Luma([if vesselness.get_pixel(x, y).0[0] > low { 255 } else { 0 }]));
+    let weak = vesselness.as_raw().iter().map(|&v| if v > low { 255 } else { 0 }).collect();
+    let weak = Mask::from_raw(w, h, weak).expect("one value per pixel");
     let (labels, sizes) = label_components(&weak, Connectivity::Eight);
     let mut strong = vec![false; sizes.len()];
     for (&label, &v) in labels.iter().zip(vesselness.as_raw()) {
@@ -51,9 +52,9 @@ impl Padded {
     fn new(mask: &Mask) -> Padded {
         let (w, h) = (mask.width() as usize, mask.height() as usize);
         let mut px = vec![0u8; (w + 2) * (h + 2)];
-        for (y, row) in mask.as_raw().chunks_exact(w.max(1)).enumerate().take(h) {
-            for (x, &v) in row.iter().enumerate() {
-                px[(y + 1) * (w + 2) + x + 1] = u8::from(v != 0);
+        for (row, padded) in mask.as_raw().chunks_exact(w.max(1)).zip(px.chunks_exact_mut(w + 2).skip(1)).take(h) {
+            for (p, &v) in padded[1..=w].iter_mut().zip(row) {
+                *p = u8::from(v != 0);
             }
         }
         Padded { w: w + 2, px }
@@ -68,8 +69,12 @@ impl Padded {
     }
 
     fn into_mask(self, width: u32, height: u32) -> Mask {
-        let w = self.w;
-        Mask::from_fn(width, height, |x, y| image::Luma([255 * self.px[(y as usize + 1) * w + x as usize + 1]]))
+        let (w, inner) = (self.w, width as usize);
+        let mut raw = Vec::with_capacity(inner * height as usize);
+        for row in self.px.chunks_exact(w).skip(1).take(height as usize) {
+            raw.extend(row[1..=inner].iter().map(|&v| 255 * v));
+        }
+        Mask::from_raw(width, height, raw).expect("one value per pixel")
     }
 }
 

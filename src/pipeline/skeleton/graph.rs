@@ -9,6 +9,8 @@
 //! either gets a node of its own). Pruning and bridging edit the centreline image; the graph is
 //! then built again from it.
 
+use std::collections::HashMap;
+
 use crate::pipeline::components::label_components;
 use crate::pipeline::definitions::{Connectivity, Mask, Point};
 
@@ -122,13 +124,18 @@ pub fn build_graph(centreline: &Mask) -> SkeletonGraph {
     // visits only them (this is built five times an analysis: three spur prunings, the bridging,
     // the graph itself).
     let on: Vec<(i64, i64)> = nonzero_indices(centreline.as_raw()).map(|i| ((i as i64) % w, (i as i64) / w)).collect();
-    let mut degree = vec![0u8; n];
+    // One byte a pixel: the degree (low four bits), whether a traced path passed it (VISITED),
+    // whether it belongs to a node (NODE; the node's id is in `node_of`, kept for node pixels
+    // only). Five graphs an analysis: one dense byte instead of six (degree, visited, a u32 node
+    // id) is what zeroing the buffers costs.
+    const DEGREE: u8 = 0x0f;
+    const VISITED: u8 = 0x10;
+    const NODE: u8 = 0x20;
+    let mut state = vec![0u8; n];
     for &(x, y) in &on {
-        degree[idx(x, y)] = r.neighbours(x, y).count() as u8;
+        state[idx(x, y)] = r.neighbours(x, y).count() as u8;
     }
-    // u32, not usize: at 40 MP this map is the graph's largest allocation.
-    const NONE: u32 = u32::MAX;
-    let mut node_of = vec![NONE; n];
+    let mut node_of: HashMap<usize, usize> = HashMap::new();
     let mut nodes: Vec<Node> = Vec::new();
     let new_node = |nodes: &mut Vec<Node>, pixels: Vec<[u32; 2]>, kind: NodeKind| {
         let k = pixels.len() as f64;
@@ -138,25 +145,28 @@ pub fn build_graph(centreline: &Mask) -> SkeletonGraph {
     };
     for &(x, y) in &on {
         let i = idx(x, y);
-        if degree[i] == 2 || node_of[i] != NONE {
+        if state[i] & DEGREE == 2 || state[i] & NODE != 0 {
             continue;
         }
-        if degree[i] <= 1 {
+        if state[i] & DEGREE <= 1 {
             let id = new_node(&mut nodes, vec![[x as u32, y as u32]], NodeKind::Tip);
-            node_of[i] = id as u32;
+            state[i] |= NODE;
+            node_of.insert(i, id);
             continue;
         }
         // A cluster of junction pixels.
-        let id = nodes.len() as u32;
+        let id = nodes.len();
         let mut pixels = Vec::new();
         let mut stack = vec![(x, y)];
-        node_of[i] = id;
+        state[i] |= NODE;
+        node_of.insert(i, id);
         while let Some((cx, cy)) = stack.pop() {
             pixels.push([cx as u32, cy as u32]);
             for (nx, ny) in r.neighbours(cx, cy) {
                 let j = idx(nx, ny);
-                if degree[j] >= 3 && node_of[j] == NONE {
-                    node_of[j] = id;
+                if state[j] & DEGREE >= 3 && state[j] & NODE == 0 {
+                    state[j] |= NODE;
+                    node_of.insert(j, id);
                     stack.push((nx, ny));
                 }
             }
@@ -164,27 +174,27 @@ pub fn build_graph(centreline: &Mask) -> SkeletonGraph {
         new_node(&mut nodes, pixels, NodeKind::Junction);
     }
 
-    let mut visited = vec![false; n];
     let mut edges = Vec::new();
     let mut direct = std::collections::HashSet::new();
-    let trace = |from: usize, start: (i64, i64), first: (i64, i64), visited: &mut Vec<bool>, node_of: &Vec<u32>| {
-        let mut pixels = vec![[start.0 as u32, start.1 as u32], [first.0 as u32, first.1 as u32]];
-        let (mut prev, mut cur) = (start, first);
-        visited[idx(cur.0, cur.1)] = true;
-        loop {
-            let next = r.neighbours(cur.0, cur.1).find(|&q| q != prev)?;
-            pixels.push([next.0 as u32, next.1 as u32]);
-            let j = idx(next.0, next.1);
-            if node_of[j] != NONE {
-                return Some(Edge { from, to: node_of[j] as usize, pixels });
+    let trace =
+        |from: usize, start: (i64, i64), first: (i64, i64), state: &mut [u8], node_of: &HashMap<usize, usize>| {
+            let mut pixels = vec![[start.0 as u32, start.1 as u32], [first.0 as u32, first.1 as u32]];
+            let (mut prev, mut cur) = (start, first);
+            state[idx(cur.0, cur.1)] |= VISITED;
+            loop {
+                let next = r.neighbours(cur.0, cur.1).find(|&q| q != prev)?;
+                pixels.push([next.0 as u32, next.1 as u32]);
+                let j = idx(next.0, next.1);
+                if state[j] & NODE != 0 {
+                    return Some(Edge { from, to: node_of[&j], pixels });
+                }
+                if state[j] & VISITED != 0 {
+                    return None;
+                }
+                state[j] |= VISITED;
+                (prev, cur) = (cur, next);
             }
-            if visited[j] {
-                return None;
-            }
-            visited[j] = true;
-            (prev, cur) = (cur, next);
-        }
-    };
+        };
     let node_pixels: Vec<(usize, [u32; 2])> =
         nodes.iter().enumerate().flat_map(|(id, n)| n.pixels.iter().map(move |&p| (id, p))).collect();
     for (id, [px, py]) in node_pixels {
@@ -192,16 +202,16 @@ pub fn build_graph(centreline: &Mask) -> SkeletonGraph {
         let around: Vec<(i64, i64)> = r.neighbours(start.0, start.1).collect();
         for q in around {
             let j = idx(q.0, q.1);
-            if node_of[j] == id as u32 {
+            let node = (state[j] & NODE != 0).then(|| node_of[&j]);
+            if node == Some(id) {
                 continue;
             }
-            if node_of[j] != NONE {
-                let other = node_of[j] as usize;
+            if let Some(other) = node {
                 if direct.insert((id.min(other), id.max(other))) {
                     edges.push(Edge { from: id, to: other, pixels: vec![[px, py], [q.0 as u32, q.1 as u32]] });
                 }
-            } else if !visited[j]
-                && let Some(edge) = trace(id, start, q, &mut visited, &node_of)
+            } else if state[j] & VISITED == 0
+                && let Some(edge) = trace(id, start, q, &mut state, &node_of)
             {
                 edges.push(edge);
             }
@@ -210,14 +220,14 @@ pub fn build_graph(centreline: &Mask) -> SkeletonGraph {
     // Closed loops: every pixel has two neighbours and none was reached from a node.
     for &(x, y) in &on {
         let i = idx(x, y);
-        if visited[i] || node_of[i] != NONE {
+        if state[i] & (VISITED | NODE) != 0 {
             continue;
         }
         let id = new_node(&mut nodes, vec![[x as u32, y as u32]], NodeKind::Loop);
-        node_of[i] = id as u32;
-        visited[i] = true;
+        state[i] |= NODE | VISITED;
+        node_of.insert(i, id);
         if let Some(first) = r.neighbours(x, y).next()
-            && let Some(edge) = trace(id, (x, y), first, &mut visited, &node_of)
+            && let Some(edge) = trace(id, (x, y), first, &mut state, &node_of)
         {
             edges.push(edge);
         }

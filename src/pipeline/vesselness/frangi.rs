@@ -52,7 +52,9 @@ pub enum KernelStyle {
     /// They do not sum to zero, so flat regions respond in proportion to their brightness.
     Kroon,
     /// Ours: σ²-normalised separable kernels corrected to be exact on quadratics (so they sum to 0),
-    /// radius `ceil(4σ)`, reflecting borders ([`ScaleKernels::zero_sum`]). Since the kernels ignore
+    /// radius `ceil(4σ)`, reflecting borders ([`ScaleKernels::zero_sum`]); from σ = 3 on, the
+    /// image smoothed by the same Gaussian and then differentiated by five-point differences, as
+    /// exact and a third of the convolutions. Since the kernels ignore
     /// a constant offset, the image is first centred on its mid-range `(min + max)/2`, which only
     /// reduces rounding error (a flat image gives exactly 0).
     ZeroSum,

@@ -25,7 +25,7 @@ use image::ImageBuffer;
 use pulp::Simd;
 use rayon::prelude::*;
 
-use super::kernels::{Border, ScaleKernels, full_kernel};
+use super::kernels::{Border, Derivatives, ScaleKernels, full_kernel};
 use super::simd::{dispatch, dispatch_simd};
 use crate::pipeline::definitions::GrayF32;
 
@@ -132,7 +132,7 @@ pub(super) fn for_each_row<const N: usize, F>(
     let height = image.len() / width;
     assert_eq!(image.len(), width * height, "the image is not a whole number of rows");
     assert!(outs.iter().all(|p| p.len() == image.len()), "every output plane is the size of the image");
-    let job = |window: &mut RowWindow<'_>, (band, planes): (usize, [&mut [f32]; N])| {
+    let job = |window: &mut Window<'_>, (band, planes): (usize, [&mut [f32]; N])| {
         dispatch(
             #[inline(always)]
             || {
@@ -150,44 +150,61 @@ pub(super) fn for_each_row<const N: usize, F>(
         .collect();
     match execution {
         Execution::Serial => {
-            let mut window = RowWindow::new(width, height, kernels);
+            let mut window = Window::new(width, height, kernels);
             bands.into_iter().enumerate().for_each(|band| job(&mut window, band));
         }
         Execution::Parallel => {
-            bands.into_par_iter().enumerate().for_each_init(|| RowWindow::new(width, height, kernels), job)
+            bands.into_par_iter().enumerate().for_each_init(|| Window::new(width, height, kernels), job)
         }
     }
 }
 
 /// The Hessian by direct 2-D correlation with the outer products of the kernels, accumulated in
-/// f64: the scalar reference the fast path is tested against. O((2r + 1)²) per pixel.
+/// f64: the scalar reference the fast path is tested against. O((2r + 1)²) per pixel. Under
+/// [`Derivatives::SmoothedDifferences`] the smoothed image is computed so first, in f64, and the
+/// differences correlate with it, the border rule applied to each.
 pub fn hessian_reference(image: &GrayF32, kernels: &ScaleKernels) -> Hessian {
     let (w, h) = (image.width() as usize, image.height() as usize);
     let smooth = full_kernel(&kernels.smooth, false);
     let first = full_kernel(&kernels.first, true);
     let second = full_kernel(&kernels.second, false);
-    let r = kernels.radius as isize;
-    let pixel = |y: isize, x: isize| -> f64 {
-        match (source_index(y, h, kernels.border), source_index(x, w, kernels.border)) {
-            (Some(y), Some(x)) => f64::from(image.as_raw()[y * w + x]),
-            _ => 0.0,
-        }
-    };
-    let correlate = |ky: &[f32], kx: &[f32], y: usize, x: usize| -> f32 {
+    let border = kernels.border;
+    // Σ ky(i)·kx(j)·plane(y + i, x + j) over the kernels' offsets, outside pixels by the border rule.
+    let correlate = |plane: &[f64], ky: &[f32], kx: &[f32], y: usize, x: usize| -> f64 {
+        let (ry, rx) = ((ky.len() / 2) as isize, (kx.len() / 2) as isize);
         let mut acc = 0.0f64;
-        for i in -r..=r {
-            for j in -r..=r {
-                let k = f64::from(ky[(i + r) as usize]) * f64::from(kx[(j + r) as usize]);
-                acc += k * pixel(y as isize + i, x as isize + j);
+        for i in -ry..=ry {
+            for j in -rx..=rx {
+                let k = f64::from(ky[(i + ry) as usize]) * f64::from(kx[(j + rx) as usize]);
+                if let (Some(y), Some(x)) =
+                    (source_index(y as isize + i, h, border), source_index(x as isize + j, w, border))
+                {
+                    acc += k * plane[y * w + x];
+                }
             }
         }
-        acc as f32
+        acc
     };
-    let plane = |ky: &[f32], kx: &[f32]| {
-        let data = (0..h).flat_map(|y| (0..w).map(move |x| (y, x))).map(|(y, x)| correlate(ky, kx, y, x)).collect();
-        to_image(w, h, data)
+    let plane = |source: &[f64], ky: &[f32], kx: &[f32]| -> Vec<f64> {
+        (0..h).flat_map(|y| (0..w).map(move |x| (y, x))).map(|(y, x)| correlate(source, ky, kx, y, x)).collect()
     };
-    Hessian { xx: plane(&smooth, &second), xy: plane(&first, &first), yy: plane(&second, &smooth) }
+    let narrow = |data: Vec<f64>| to_image(w, h, data.into_iter().map(|v| v as f32).collect());
+    let pixels: Vec<f64> = image.as_raw().iter().map(|&v| f64::from(v)).collect();
+    match kernels.derivatives {
+        Derivatives::Separable => Hessian {
+            xx: narrow(plane(&pixels, &smooth, &second)),
+            xy: narrow(plane(&pixels, &first, &first)),
+            yy: narrow(plane(&pixels, &second, &smooth)),
+        },
+        Derivatives::SmoothedDifferences => {
+            let smoothed = plane(&pixels, &smooth, &smooth);
+            Hessian {
+                xx: narrow(plane(&smoothed, &[1.0], &second)),
+                xy: narrow(plane(&smoothed, &first, &first)),
+                yy: narrow(plane(&smoothed, &second, &[1.0])),
+            }
+        }
+    }
 }
 
 /// Eigenvalues `(λa, λb)` of the symmetric matrix `[[xx, xy], [xy, yy]]` with `|λa| ≤ |λb|`.
@@ -201,6 +218,185 @@ pub fn eigenvalues(xx: f32, xy: f32, yy: f32) -> (f32, f32) {
     let plus = 0.5 * (xx + yy + root);
     let minus = 0.5 * (xx + yy - root);
     if plus.abs() > minus.abs() { (minus, plus) } else { (plus, minus) }
+}
+
+/// The rows one task holds to give Hessian rows, by the kernels' [`Derivatives`].
+#[derive(Debug, Clone)]
+enum Window<'k> {
+    Separable(RowWindow<'k>),
+    SmoothedDifferences(DifferenceWindow<'k>),
+}
+
+impl<'k> Window<'k> {
+    /// An empty window over an image of `width × height` (both non-zero) for `kernels`.
+    fn new(width: usize, height: usize, kernels: &'k ScaleKernels) -> Self {
+        match kernels.derivatives {
+            Derivatives::Separable => Window::Separable(RowWindow::new(width, height, kernels)),
+            Derivatives::SmoothedDifferences => {
+                Window::SmoothedDifferences(DifferenceWindow::new(width, height, kernels))
+            }
+        }
+    }
+
+    /// The Hessian of row `y` of `image`.
+    #[inline(always)]
+    fn row(&mut self, image: &[f32], y: usize) -> HessianRow<'_> {
+        match self {
+            Window::Separable(window) => window.row(image, y),
+            Window::SmoothedDifferences(window) => window.row(image, y),
+        }
+    }
+}
+
+/// [`RowWindow`]'s counterpart for [`Derivatives::SmoothedDifferences`]: a ring of
+/// `slots = min(2·radius + 1, height)` image rows smoothed along the row (and a row of zeros),
+/// filled as in [`RowWindow`]; a ring of `2·d + 1` rows of the smoothed image S (`d` the
+/// differences' half-width; and a row of zeros), each padded by `d` columns by the border rule,
+/// image row `s` in slot `s mod (2·d + 1)`, made from the first ring when first needed; and the
+/// output row, the differences of S's rows `y − d ..= y + d`. Those are asked for in that order
+/// and each needs only its own `2·radius + 1` rows of the first ring, so rows visited in order
+/// smooth each image row once along the row and once down the column.
+#[derive(Debug, Clone)]
+struct DifferenceWindow<'k> {
+    width: usize,
+    height: usize,
+    kernels: &'k ScaleKernels,
+    slots: usize,
+    /// The image row in each slot of `across`.
+    held: Vec<Option<usize>>,
+    /// `slots + 1` rows smoothed along the row, the last one 0.
+    across: Vec<f32>,
+    /// One image row with `radius` border values on each side.
+    padded: Vec<f32>,
+    /// For each tap j = 0..=radius, the offsets in `padded` of the columns x + j and x − j.
+    columns: Vec<(usize, usize)>,
+    /// The image row in each slot of `smoothed`.
+    smoothed_held: Vec<Option<usize>>,
+    /// `2·d + 1` rows of S and a row of zeros, each `width + 2·d` long.
+    smoothed: Vec<f32>,
+    /// The offsets in `smoothed` of S's rows `y − d ..= y + d`.
+    smoothed_rows: Vec<usize>,
+    /// For each tap j, the offsets in `across` of the rows s + j and s − j.
+    rows: Vec<(usize, usize)>,
+    /// One row of S's first differences along the row (for xy).
+    along: Vec<f32>,
+    /// The xx, xy, yy output row.
+    out: [Vec<f32>; 3],
+}
+
+impl<'k> DifferenceWindow<'k> {
+    fn new(width: usize, height: usize, kernels: &'k ScaleKernels) -> Self {
+        debug_assert!(width > 0 && height > 0);
+        let d = kernels.first.len() - 1;
+        debug_assert_eq!(kernels.second.len(), d + 1, "first and second differences of one half-width");
+        let (r, slots) = (kernels.radius, (2 * kernels.radius + 1).min(height));
+        DifferenceWindow {
+            width,
+            height,
+            kernels,
+            slots,
+            held: vec![None; slots],
+            across: vec![0.0; (slots + 1) * width],
+            padded: vec![0.0; width + 2 * r],
+            columns: (0..=r).map(|j| (r + j, r - j)).collect(),
+            smoothed_held: vec![None; 2 * d + 1],
+            smoothed: vec![0.0; (2 * d + 2) * (width + 2 * d)],
+            smoothed_rows: Vec::with_capacity(2 * d + 1),
+            rows: Vec::with_capacity(r + 1),
+            along: vec![0.0; width],
+            out: std::array::from_fn(|_| vec![0.0; width]),
+        }
+    }
+
+    /// The Hessian of row `y` of `image`.
+    #[inline(always)]
+    fn row(&mut self, image: &[f32], y: usize) -> HessianRow<'_> {
+        let d = self.kernels.first.len() - 1;
+        let mut rows = std::mem::take(&mut self.smoothed_rows);
+        rows.clear();
+        rows.extend((-(d as isize)..=d as isize).map(|i| self.smoothed_offset(image, y as isize + i)));
+        self.smoothed_rows = rows;
+        let (w, stride, rows) = (self.width, self.width + 2 * d, &self.smoothed_rows);
+        let smoothed = &self.smoothed;
+        let row = |i: usize| &smoothed[rows[i]..rows[i] + stride];
+        let (first, second) = (&self.kernels.first, &self.kernels.second);
+        let [xx, xy, yy] = &mut self.out;
+        // xx: `second` along the middle row; yy: `second` down the column.
+        let centre = &row(d)[d..d + w];
+        for (o, &c) in xx.iter_mut().zip(centre) {
+            *o = second[0] * c;
+        }
+        yy.copy_from_slice(xx);
+        for j in 1..=d {
+            let (k, mid) = (second[j], row(d));
+            for ((o, &a), &b) in xx.iter_mut().zip(&mid[d + j..]).zip(&mid[d - j..]) {
+                *o += k * (a + b);
+            }
+            for ((o, &a), &b) in yy.iter_mut().zip(&row(d + j)[d..]).zip(&row(d - j)[d..]) {
+                *o += k * (a + b);
+            }
+        }
+        // xy: `first` down the column of `first` along the rows.
+        xy.fill(0.0);
+        let along = &mut self.along;
+        for i in 1..=d {
+            for (k, r) in [(first[i], row(d + i)), (-first[i], row(d - i))] {
+                along.fill(0.0);
+                for (j, &kj) in first.iter().enumerate().skip(1) {
+                    for ((o, &a), &b) in along.iter_mut().zip(&r[d + j..]).zip(&r[d - j..]) {
+                        *o += kj * (a - b);
+                    }
+                }
+                for (o, &g) in xy.iter_mut().zip(along.iter()) {
+                    *o += k * g;
+                }
+            }
+        }
+        HessianRow { xx, xy, yy }
+    }
+
+    /// The offset in `smoothed` of S's row at position `i` of the column axis (padded by `d`
+    /// columns), after computing the image row it maps to if its slot does not hold it yet.
+    fn smoothed_offset(&mut self, image: &[f32], i: isize) -> usize {
+        let (w, d) = (self.width, self.kernels.first.len() - 1);
+        let (stride, ring) = (w + 2 * d, 2 * d + 1);
+        let Some(s) = source_index(i, self.height, self.kernels.border) else {
+            return ring * stride;
+        };
+        let slot = s % ring;
+        if self.smoothed_held[slot] != Some(s) {
+            self.rows.clear();
+            for j in 0..=self.kernels.radius as isize {
+                let (down, up) = (self.across_offset(image, s as isize + j), self.across_offset(image, s as isize - j));
+                self.rows.push((down, up));
+            }
+            let out = &mut self.smoothed[slot * stride..(slot + 1) * stride];
+            let (taps, offsets) = (&self.kernels.smooth, &self.rows);
+            smooth_row(&self.across, taps, offsets, &mut out[d..d + w]);
+            for x in (0..d).chain(d + w..stride) {
+                out[x] = source_index(x as isize - d as isize, w, self.kernels.border).map_or(0.0, |c| out[d + c]);
+            }
+            self.smoothed_held[slot] = Some(s);
+        }
+        slot * stride
+    }
+
+    /// The offset in `across` of the row at position `i` of the column axis smoothed along the
+    /// row, after smoothing the image row it maps to if its slot does not hold it yet.
+    fn across_offset(&mut self, image: &[f32], i: isize) -> usize {
+        let w = self.width;
+        let Some(s) = source_index(i, self.height, self.kernels.border) else {
+            return self.slots * w;
+        };
+        let slot = s % self.slots;
+        if self.held[slot] != Some(s) {
+            pad_row(&image[s * w..(s + 1) * w], self.kernels, &mut self.padded);
+            let out = &mut self.across[slot * w..(slot + 1) * w];
+            smooth_row(&self.padded, &self.kernels.smooth, &self.columns, out);
+            self.held[slot] = Some(s);
+        }
+        slot * w
+    }
 }
 
 /// The horizontal-pass rows one task holds, and its vertical-pass output row.
@@ -284,6 +480,12 @@ impl<'k> RowWindow<'k> {
 /// Filters one row with the three kernels of `kernels` at once (the horizontal pass): pads it by
 /// the border rule into `padded`, then runs [`HorizontalRow`].
 fn filter_row(row: &[f32], kernels: &ScaleKernels, padded: &mut [f32], out: [&mut [f32]; 3]) {
+    pad_row(row, kernels, padded);
+    dispatch_simd(HorizontalRow { padded, kernels, out });
+}
+
+/// `row` with `kernels.radius` values on each side by the border rule, into `padded`.
+fn pad_row(row: &[f32], kernels: &ScaleKernels, padded: &mut [f32]) {
     let (w, r) = (row.len(), kernels.radius);
     padded[r..r + w].copy_from_slice(row);
     for i in (0..r).chain(r + w..w + 2 * r) {
@@ -292,7 +494,6 @@ fn filter_row(row: &[f32], kernels: &ScaleKernels, padded: &mut [f32], out: [&mu
             None => 0.0,
         };
     }
-    dispatch_simd(HorizontalRow { padded, kernels, out });
 }
 
 /// `S::F32_LANES` values of `slice` from `at` as one vector (any alignment).
@@ -399,6 +600,31 @@ fn horizontal_block<S: Simd, const N: usize>(
         }
     }
     store_blocks::<S, N>(out, x, [smooth, first, second]);
+}
+
+/// One even smoothing pass: `out[x] = Σ_j taps[j]·(plane[a_j + x] + plane[b_j + x])` with
+/// `(a_j, b_j) = offsets[j]` (`a_0` the centre, counted once) — along a padded row (offsets
+/// `radius ± j`) or down the rows of a ring (their offsets). Tap by tap over the whole row, left
+/// to the auto-vectoriser under [`dispatch`]: with one kernel, the blocked explicit vectors of
+/// the separable passes spend more on their indexed loads than on the arithmetic, while a row of
+/// output stays in L1 between taps.
+fn smooth_row(plane: &[f32], taps: &[f32], offsets: &[(usize, usize)], out: &mut [f32]) {
+    dispatch(
+        #[inline(always)]
+        || {
+            let w = out.len();
+            let centre = &plane[offsets[0].0..offsets[0].0 + w];
+            for (o, &c) in out.iter_mut().zip(centre) {
+                *o = taps[0] * c;
+            }
+            for (&k, &(down, up)) in taps.iter().zip(offsets).skip(1) {
+                let (down, up) = (&plane[down..down + w], &plane[up..up + w]);
+                for ((o, &a), &b) in out.iter_mut().zip(down).zip(up) {
+                    *o += k * (a + b);
+                }
+            }
+        },
+    )
 }
 
 /// The vertical pass of one output row (see [`SeparableHessian::row`]) as a `pulp` operation.
@@ -516,8 +742,9 @@ mod tests {
         // Sizes include images narrower and shorter than the kernels (repeated reflection).
         for (w, h) in [(1, 1), (2, 2), (1, 7), (9, 1), (3, 3), (17, 11), (40, 33)] {
             let image = pseudo_random_image(w, h, w * 31 + h);
-            for sigma in [0.55f32, 1.0, 2.5] {
-                for kernels in [ScaleKernels::kroon(sigma), ScaleKernels::zero_sum(sigma)] {
+            for sigma in [0.55f32, 1.0, 2.5, 4.0] {
+                let separable = ScaleKernels::zero_sum_separable(sigma);
+                for kernels in [ScaleKernels::kroon(sigma), separable, ScaleKernels::smoothed_differences(sigma)] {
                     let fast = hessian(&image, &kernels, Execution::Serial);
                     let reference = hessian_reference(&image, &kernels);
                     assert_close(
@@ -525,7 +752,7 @@ mod tests {
                         &reference,
                         &image,
                         &kernels,
-                        &format!("{w}×{h} σ={sigma} {:?}", kernels.border),
+                        &format!("{w}×{h} σ={sigma} {:?} {:?}", kernels.border, kernels.derivatives),
                     );
                 }
             }
@@ -543,7 +770,8 @@ mod tests {
     #[test]
     fn parallel_equals_serial() {
         let image = pseudo_random_image(300, 260, 7);
-        for kernels in [ScaleKernels::kroon(0.55), ScaleKernels::zero_sum(3.0)] {
+        let kernels = [ScaleKernels::kroon(0.55), ScaleKernels::zero_sum_separable(3.0), ScaleKernels::zero_sum(3.0)];
+        for kernels in kernels {
             assert_eq!(hessian(&image, &kernels, Execution::Serial), hessian(&image, &kernels, Execution::Parallel));
         }
     }
@@ -551,11 +779,12 @@ mod tests {
     #[test]
     fn the_ring_gives_every_row_whatever_order_the_rows_are_asked_in() {
         // Rows out of order evict and refilter slots (as a rayon job starting mid-image does);
-        // each must still equal the in-order result. 30 rows: the σ = 2 ring (17 slots) wraps.
+        // each must still equal the in-order result. 30 rows: the σ = 2 ring (17 slots) and the
+        // σ = 3 one (25 slots; smoothed differences) wrap.
         let image = pseudo_random_image(23, 30, 5);
-        for kernels in [ScaleKernels::kroon(2.0), ScaleKernels::zero_sum(2.0)] {
+        for kernels in [ScaleKernels::kroon(2.0), ScaleKernels::zero_sum(2.0), ScaleKernels::zero_sum(3.0)] {
             let in_order = hessian(&image, &kernels, Execution::Serial);
-            let mut window = RowWindow::new(23, 30, &kernels);
+            let mut window = Window::new(23, 30, &kernels);
             for y in [29, 0, 15, 14, 3, 28, 16, 1, 29, 7, 22] {
                 let row = window.row(image.as_raw(), y);
                 let want = |plane: &GrayF32| plane.as_raw()[y * 23..(y + 1) * 23].to_vec();
@@ -569,18 +798,22 @@ mod tests {
     #[test]
     fn zero_sum_hessian_of_a_quadratic_is_exact_in_the_interior() {
         // f = 0.5·a·x² + b·x·y + 0.5·c·y²: Hessian [[a, b], [b, c]], × σ².
-        let (a, b, c, sigma) = (0.3f32, -0.2f32, 0.7f32, 1.5f32);
-        let image = GrayF32::from_fn(41, 41, |x, y| {
-            let (x, y) = (x as f32 - 20.0, y as f32 - 20.0);
+        // Both derivative styles: σ = 4 differentiates the smoothed image.
+        let (a, b, c) = (0.3f32, -0.2f32, 0.7f32);
+        let image = GrayF32::from_fn(81, 81, |x, y| {
+            let (x, y) = (x as f32 - 40.0, y as f32 - 40.0);
             Luma([0.5 * a * x * x + b * x * y + 0.5 * c * y * y])
         });
-        let kernels = ScaleKernels::zero_sum(sigma);
-        let hess = hessian(&image, &kernels, Execution::Serial);
-        let s2 = sigma * sigma;
-        for (x, y) in [(20u32, 20u32), (12, 25), (27, 14)] {
-            assert!((hess.xx.get_pixel(x, y)[0] - a * s2).abs() < 1e-3);
-            assert!((hess.xy.get_pixel(x, y)[0] - b * s2).abs() < 1e-3);
-            assert!((hess.yy.get_pixel(x, y)[0] - c * s2).abs() < 1e-3);
+        for sigma in [1.5f32, 4.0] {
+            let kernels = ScaleKernels::zero_sum(sigma);
+            let hess = hessian(&image, &kernels, Execution::Serial);
+            let s2 = sigma * sigma;
+            for (x, y) in [(40u32, 40u32), (32, 45), (47, 34)] {
+                let what = format!("σ={sigma} {:?} at ({x}, {y})", kernels.derivatives);
+                assert!((hess.xx.get_pixel(x, y)[0] - a * s2).abs() < 2e-3, "{what}");
+                assert!((hess.xy.get_pixel(x, y)[0] - b * s2).abs() < 2e-3, "{what}");
+                assert!((hess.yy.get_pixel(x, y)[0] - c * s2).abs() < 2e-3, "{what}");
+            }
         }
     }
 

@@ -19,15 +19,28 @@ pub enum Border {
     Reflect,
 }
 
-/// The three separable factors of the σ²-scaled Hessian at one scale.
-///
-/// With `x` the column and `y` the row: `Hxx = smooth(y) ∘ second(x)`, `Hyy = second(y) ∘ smooth(x)`,
-/// `Hxy = first(y) ∘ first(x)`.
+/// How the derivative kernels combine with the smoothing kernel ([`ScaleKernels`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Derivatives {
+    /// Each component by its own separable pair, all three kernels on `−radius..=radius`:
+    /// `Hxx = smooth(y) ∘ second(x)`, `Hyy = second(y) ∘ smooth(x)`, `Hxy = first(y) ∘ first(x)`.
+    Separable,
+    /// The image smoothed once by `smooth` along both axes, then differentiated by `first` and
+    /// `second` on a few offsets (finite differences): `Hxx = second(x) ∘ S`,
+    /// `Hyy = second(y) ∘ S`, `Hxy = first(y) ∘ first(x) ∘ S` with `S = smooth(y) ∘ smooth(x)`, the
+    /// border rule applied to the image and again to `S`. Two 1-D convolutions a pixel instead of
+    /// six.
+    SmoothedDifferences,
+}
+
+/// The separable factors of the σ²-scaled Hessian at one scale, with `x` the column and `y` the
+/// row, combined as [`Derivatives`] says.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ScaleKernels {
     /// The Gaussian scale σ, in pixels.
     pub sigma: f32,
-    /// Half-width: the kernels cover offsets `−radius..=radius`, in pixels.
+    /// Half-width of `smooth` (and, when [`Derivatives::Separable`], of `first` and `second`): the
+    /// kernel covers offsets `−radius..=radius`, in pixels.
     pub radius: usize,
     /// Even smoothing kernel, `smooth[j] = k(±j)`.
     pub smooth: Vec<f32>,
@@ -37,6 +50,8 @@ pub struct ScaleKernels {
     pub second: Vec<f32>,
     /// The border rule the kernels are meant to be applied with.
     pub border: Border,
+    /// Whether the derivatives follow the smoothing or are convolved into it.
+    pub derivatives: Derivatives,
 }
 
 impl ScaleKernels {
@@ -63,6 +78,7 @@ impl ScaleKernels {
             first: taps(&|j| first_scale * j * gauss(j)),
             second: taps(&|j| second_scale * (j * j / s2 - 1.0) * gauss(j)),
             border: Border::Zero,
+            derivatives: Derivatives::Separable,
         }
     }
 
@@ -74,7 +90,18 @@ impl ScaleKernels {
     /// - `second` sums to 0 and `Σ k(j)·j²/2 = σ²` (the σ²-scaled second derivative of a parabola).
     ///
     /// Because `second` sums to zero, a flat region reads 0 at any brightness, unlike [`Self::kroon`].
+    ///
+    /// From σ = [`SMOOTHED_DIFFERENCES_MIN_SIGMA`] on, the derivatives are central differences
+    /// of the smoothed image instead ([`Self::smoothed_differences`]).
     pub fn zero_sum(sigma: f32) -> Self {
+        if sigma >= SMOOTHED_DIFFERENCES_MIN_SIGMA {
+            return Self::smoothed_differences(sigma);
+        }
+        Self::zero_sum_separable(sigma)
+    }
+
+    /// [`Self::zero_sum`]'s separable kernels at any σ.
+    pub fn zero_sum_separable(sigma: f32) -> Self {
         let radius = zero_sum_radius(sigma);
         let s = f64::from(sigma);
         let s2 = s * s;
@@ -99,9 +126,47 @@ impl ScaleKernels {
         second[0] = -2.0 * second[1..].iter().sum::<f64>();
         let second = second.into_iter().map(|v| v as f32).collect();
 
-        ScaleKernels { sigma, radius, smooth, first, second, border: Border::Reflect }
+        ScaleKernels {
+            sigma,
+            radius,
+            smooth,
+            first,
+            second,
+            border: Border::Reflect,
+            derivatives: Derivatives::Separable,
+        }
+    }
+
+    /// [`Derivatives::SmoothedDifferences`]: [`Self::zero_sum`]'s smoothing kernel, then the
+    /// σ²-scaled five-point differences `first = σ·(1, −8, 0, 8, −1)/12` and
+    /// `second = σ²·(−1, 16, −30, 16, −1)/12`, with reflecting borders.
+    ///
+    /// The moments of [`Self::zero_sum`] hold (`Σ k(j)·j = σ`, `Σ k(j)·j²/2 = σ²`, `second` sums to
+    /// 0), so a quadratic's Hessian is exact and a flat region reads 0; the differences are exact
+    /// up to degree 4 and their error on a frequency ω is ω⁵/30 (first) and ω⁶/90 (second) — on a
+    /// signal smoothed at σ ≥ 3 far below the f32 rounding of the rest. (Three-point central
+    /// differences blur like a box of variance ⅓ px²: 4 % of max|H| off scikit-image's cross term
+    /// at σ = 4, where these are as close as the separable kernels.) It costs two 1-D convolutions
+    /// a pixel and a few differences, where the separable kernels cost six convolutions.
+    pub fn smoothed_differences(sigma: f32) -> Self {
+        let separable = Self::zero_sum_separable(sigma);
+        let s = f64::from(sigma);
+        let scaled = |k: &[f64], by: f64| k.iter().map(|v| (v * by / 12.0) as f32).collect::<Vec<f32>>();
+        let mut second = scaled(&[-30.0, 16.0, -1.0], s * s);
+        // The centre tap as the f32 sum of the others, so a constant reads (nearly) 0 in f32 too.
+        second[0] = -2.0 * (second[1] + second[2]);
+        ScaleKernels {
+            first: scaled(&[0.0, 8.0, -1.0], s),
+            second,
+            derivatives: Derivatives::SmoothedDifferences,
+            ..separable
+        }
     }
 }
+
+/// The σ from which [`ScaleKernels::zero_sum`] differentiates the smoothed image
+/// ([`Derivatives::SmoothedDifferences`]), pixels.
+pub const SMOOTHED_DIFFERENCES_MIN_SIGMA: f32 = 3.0;
 
 /// Kroon's half-width `round(3σ)` (half away from zero, as MATLAB's `round`), in pixels.
 pub fn kroon_radius(sigma: f32) -> usize {
@@ -173,7 +238,7 @@ mod tests {
     #[test]
     fn zero_sum_kernels_are_exact_on_quadratics() {
         for sigma in [0.55f32, 1.0, 1.5, 2.0, 3.0, 4.0, 8.0, 12.0, 32.0] {
-            let k = ScaleKernels::zero_sum(sigma);
+            let k = ScaleKernels::zero_sum_separable(sigma);
             let s = f64::from(sigma);
             let (smooth, first, second) =
                 (full_kernel(&k.smooth, false), full_kernel(&k.first, true), full_kernel(&k.second, false));
@@ -185,6 +250,22 @@ mod tests {
             assert!((moment(&second, 2) / 2.0 - s * s).abs() < 1e-5 * s * s, "σ={sigma}");
             // Odd moments of the even kernels vanish by symmetry.
             assert!(moment(&second, 1).abs() < 1e-6 && moment(&smooth, 1).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn smoothed_differences_keep_the_moments_from_sigma_3() {
+        assert_eq!(ScaleKernels::zero_sum(2.9).derivatives, Derivatives::Separable);
+        for sigma in [3.0f32, 4.0, 8.0, 32.0] {
+            let k = ScaleKernels::zero_sum(sigma);
+            assert_eq!(k.derivatives, Derivatives::SmoothedDifferences);
+            assert_eq!(k.smooth, ScaleKernels::zero_sum_separable(sigma).smooth, "σ={sigma}");
+            let s = f64::from(sigma);
+            let (first, second) = (full_kernel(&k.first, true), full_kernel(&k.second, false));
+            assert_eq!(second.len(), 5);
+            assert!(sum(&first).abs() < 1e-6 * s && sum(&second).abs() < 1e-6 * s * s, "σ={sigma}");
+            assert!((moment(&first, 1) - s).abs() < 1e-6 * s, "σ={sigma}");
+            assert!((moment(&second, 2) / 2.0 - s * s).abs() < 1e-6 * s * s, "σ={sigma}");
         }
     }
 
