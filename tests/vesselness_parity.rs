@@ -248,6 +248,7 @@ fn large_scale_hessian_agrees_with_scikit_image() {
                 "{stem} {name}: max diff ≥ 16 px from the border, smoothed differences {differences:.2}%, separable kernels {kernels:.2}% of max|H| {scale:.2}"
             );
             assert!(differences <= 0.5, "{stem} {name}: {differences}% (separable {kernels}%)");
+            assert!(kernels <= 1.0, "{stem} {name}: separable {kernels}%");
         }
     }
 }

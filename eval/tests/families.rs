@@ -32,7 +32,7 @@ const fn floors(length_recall: f64, length_precision: f64, branch_recall: f64, m
     Floors { length_recall, length_precision, branch_recall, max_mean_abs_count_error: max_err }
 }
 
-/// `model=skeleton`, `default` preset, per family in [`Family::ALL`] order (measured at 5e84dd4, the blob rule).
+/// `model=skeleton`, `default` preset, per family in [`Family::ALL`] order (measured at 7ea2d02: σ = 4 by smoothed differences).
 const SKELETON_FLOORS: [Floors; 5] = [
     // potted: measured 0.569 / 0.877 / 0.625 / 0.67 since σ = 4 differentiates the smoothed
     // image (0.662 / 0.815 / 0.625 / 1.17 before; the 12-scene reporting set 0.781 → 0.776)

@@ -1,5 +1,6 @@
-//! The σ²-scaled Hessian of an image at one scale by separable convolution, and the closed-form
-//! eigenvalues of a symmetric 2×2 matrix.
+//! The σ²-scaled Hessian of an image at one scale by separable convolution (or, for
+//! [`Derivatives::SmoothedDifferences`], one separable smoothing and finite differences), and the
+//! closed-form eigenvalues of a symmetric 2×2 matrix.
 //!
 //! Axes follow [`crate::pipeline::definitions`]: `x` is the column, `y` the row, so `xx` is
 //! ∂²/∂col², `yy` is ∂²/∂row² and `xy` the cross term. Kroon's `Hessian2D` names them the other way
@@ -20,6 +21,13 @@
 //! job with its own ring, which refilters the `2·radius` rows above its first row; every row is
 //! computed by the same code in both modes, so the parallel output is bit-identical to the serial
 //! one.
+//!
+//! [`Derivatives::SmoothedDifferences`] streams the same way through a `DifferenceWindow`: a ring
+//! of rows smoothed along the row, a ring of `2·d + 1` rows of the smoothed image (each smoothed
+//! down the column from the first ring), and the output row from their differences; a job's first
+//! band redoes `2·(radius + d)` rows of the first ring and `2·d` of the second. Its one-kernel
+//! passes run tap by tap over the whole row, auto-vectorised under [`super::simd::dispatch`]
+//! (`smooth_row`).
 
 use image::ImageBuffer;
 use pulp::Simd;
@@ -87,7 +95,7 @@ pub struct HessianRow<'a> {
     pub yy: &'a [f32],
 }
 
-/// The Hessian of `image` at the scale of `kernels` (fast separable path).
+/// The Hessian of `image` at the scale of `kernels` (the fast, streamed path).
 pub fn hessian(image: &GrayF32, kernels: &ScaleKernels, execution: Execution) -> Hessian {
     let (w, h) = (image.width() as usize, image.height() as usize);
     let mut planes = [vec![0.0f32; w * h], vec![0.0f32; w * h], vec![0.0f32; w * h]];
@@ -113,9 +121,9 @@ pub fn hessian(image: &GrayF32, kernels: &ScaleKernels, execution: Execution) ->
 /// rows `y` of the `N` planes of `outs` (each the size of the image), in the widest vectors the CPU
 /// has: on this thread, or under [`Execution::Parallel`] in bands of rows across rayon's pool.
 ///
-/// The rows go in bands of [`ROWS_PER_TASK`], in order through one [`RowWindow`] per rayon job
-/// (one in all when serial): the whole pass holds a few rows per task instead of three full
-/// planes, and only a job's first band filters the `2·radius` rows above it a second time.
+/// The rows go in bands of [`ROWS_PER_TASK`], in order through one [`Window`] per rayon job (one
+/// in all when serial): the whole pass holds a few rows per task instead of three full planes,
+/// and only a job's first band filters the rows above it a second time.
 pub(super) fn for_each_row<const N: usize, F>(
     image: &[f32],
     width: usize,
@@ -230,6 +238,12 @@ enum Window<'k> {
 impl<'k> Window<'k> {
     /// An empty window over an image of `width × height` (both non-zero) for `kernels`.
     fn new(width: usize, height: usize, kernels: &'k ScaleKernels) -> Self {
+        if kernels.derivatives == Derivatives::SmoothedDifferences {
+            // Zero padding would put a step at the border of the smoothed image: another operator
+            // than the zero-padded separable one, so not offered.
+            assert_eq!(kernels.border, Border::Reflect, "smoothed differences reflect at the border");
+            assert_eq!(kernels.first.len(), kernels.second.len(), "first and second differences of one half-width");
+        }
         match kernels.derivatives {
             Derivatives::Separable => Window::Separable(RowWindow::new(width, height, kernels)),
             Derivatives::SmoothedDifferences => {
@@ -261,6 +275,8 @@ struct DifferenceWindow<'k> {
     width: usize,
     height: usize,
     kernels: &'k ScaleKernels,
+    /// The differences' half-width.
+    d: usize,
     slots: usize,
     /// The image row in each slot of `across`.
     held: Vec<Option<usize>>,
@@ -288,12 +304,12 @@ impl<'k> DifferenceWindow<'k> {
     fn new(width: usize, height: usize, kernels: &'k ScaleKernels) -> Self {
         debug_assert!(width > 0 && height > 0);
         let d = kernels.first.len() - 1;
-        debug_assert_eq!(kernels.second.len(), d + 1, "first and second differences of one half-width");
         let (r, slots) = (kernels.radius, (2 * kernels.radius + 1).min(height));
         DifferenceWindow {
             width,
             height,
             kernels,
+            d,
             slots,
             held: vec![None; slots],
             across: vec![0.0; (slots + 1) * width],
@@ -311,7 +327,7 @@ impl<'k> DifferenceWindow<'k> {
     /// The Hessian of row `y` of `image`.
     #[inline(always)]
     fn row(&mut self, image: &[f32], y: usize) -> HessianRow<'_> {
-        let d = self.kernels.first.len() - 1;
+        let d = self.d;
         let mut rows = std::mem::take(&mut self.smoothed_rows);
         rows.clear();
         rows.extend((-(d as isize)..=d as isize).map(|i| self.smoothed_offset(image, y as isize + i)));
@@ -358,7 +374,7 @@ impl<'k> DifferenceWindow<'k> {
     /// The offset in `smoothed` of S's row at position `i` of the column axis (padded by `d`
     /// columns), after computing the image row it maps to if its slot does not hold it yet.
     fn smoothed_offset(&mut self, image: &[f32], i: isize) -> usize {
-        let (w, d) = (self.width, self.kernels.first.len() - 1);
+        let (w, d) = (self.width, self.d);
         let (stride, ring) = (w + 2 * d, 2 * d + 1);
         let Some(s) = source_index(i, self.height, self.kernels.border) else {
             return ring * stride;
@@ -373,9 +389,7 @@ impl<'k> DifferenceWindow<'k> {
             let out = &mut self.smoothed[slot * stride..(slot + 1) * stride];
             let (taps, offsets) = (&self.kernels.smooth, &self.rows);
             smooth_row(&self.across, taps, offsets, &mut out[d..d + w]);
-            for x in (0..d).chain(d + w..stride) {
-                out[x] = source_index(x as isize - d as isize, w, self.kernels.border).map_or(0.0, |c| out[d + c]);
-            }
+            pad_sides(out, d, self.kernels.border);
             self.smoothed_held[slot] = Some(s);
         }
         slot * stride
@@ -486,13 +500,16 @@ fn filter_row(row: &[f32], kernels: &ScaleKernels, padded: &mut [f32], out: [&mu
 
 /// `row` with `kernels.radius` values on each side by the border rule, into `padded`.
 fn pad_row(row: &[f32], kernels: &ScaleKernels, padded: &mut [f32]) {
-    let (w, r) = (row.len(), kernels.radius);
-    padded[r..r + w].copy_from_slice(row);
-    for i in (0..r).chain(r + w..w + 2 * r) {
-        padded[i] = match source_index(i as isize - r as isize, w, kernels.border) {
-            Some(x) => row[x],
-            None => 0.0,
-        };
+    let r = kernels.radius;
+    padded[r..r + row.len()].copy_from_slice(row);
+    pad_sides(padded, r, kernels.border);
+}
+
+/// Fills the `pad` values on each side of `padded` from the row between them by the border rule.
+fn pad_sides(padded: &mut [f32], pad: usize, border: Border) {
+    let w = padded.len() - 2 * pad;
+    for i in (0..pad).chain(pad + w..w + 2 * pad) {
+        padded[i] = source_index(i as isize - pad as isize, w, border).map_or(0.0, |x| padded[pad + x]);
     }
 }
 
@@ -529,7 +546,10 @@ fn store_blocks<S: Simd, const N: usize>(out: &mut [&mut [f32]; 3], x: usize, bl
 /// and are stored once. (The tap-by-tap loops over whole rows this replaced re-read and re-wrote
 /// the three output rows at every tap and were load/store-bound; blocked code left to the
 /// auto-vectoriser compiled well in one binary and badly in another, hence `pulp`'s explicit
-/// vectors.) Every column gets the same operations in the same order whatever its block, and
+/// vectors. With one kernel and one output row, [`smooth_row`]'s tap-by-tap loops are the cheaper:
+/// callgrind counted the σ = 4 smoothing at 19.6 M instructions a 384×512 request in blocks of
+/// explicit vectors, whose indexed loads outweighed one multiply-add, and 8.7 M tap by tap.)
+/// Every column gets the same operations in the same order whatever its block, and
 /// lane-wise IEEE arithmetic does not depend on the width, so the blocking does not change a bit.
 macro_rules! by_blocks {
     ($simd:ident, $width:expr, $block:ident($($arg:expr),*)) => {{
@@ -627,7 +647,7 @@ fn smooth_row(plane: &[f32], taps: &[f32], offsets: &[(usize, usize)], out: &mut
     )
 }
 
-/// The vertical pass of one output row (see [`SeparableHessian::row`]) as a `pulp` operation.
+/// The vertical pass of one output row (see [`RowWindow::row`]) as a `pulp` operation.
 struct VerticalRow<'a> {
     /// The horizontal-pass buffers: smooth, first, second.
     planes: [&'a [f32]; 3],
@@ -788,9 +808,9 @@ mod tests {
             for y in [29, 0, 15, 14, 3, 28, 16, 1, 29, 7, 22] {
                 let row = window.row(image.as_raw(), y);
                 let want = |plane: &GrayF32| plane.as_raw()[y * 23..(y + 1) * 23].to_vec();
-                assert_eq!(row.xx, want(&in_order.xx), "row {y} xx {:?}", kernels.border);
-                assert_eq!(row.xy, want(&in_order.xy), "row {y} xy {:?}", kernels.border);
-                assert_eq!(row.yy, want(&in_order.yy), "row {y} yy {:?}", kernels.border);
+                assert_eq!(row.xx, want(&in_order.xx), "row {y} xx {:?}", kernels.derivatives);
+                assert_eq!(row.xy, want(&in_order.xy), "row {y} xy {:?}", kernels.derivatives);
+                assert_eq!(row.yy, want(&in_order.yy), "row {y} yy {:?}", kernels.derivatives);
             }
         }
     }
@@ -810,9 +830,11 @@ mod tests {
             let s2 = sigma * sigma;
             for (x, y) in [(40u32, 40u32), (32, 45), (47, 34)] {
                 let what = format!("σ={sigma} {:?} at ({x}, {y})", kernels.derivatives);
-                assert!((hess.xx.get_pixel(x, y)[0] - a * s2).abs() < 2e-3, "{what}");
-                assert!((hess.xy.get_pixel(x, y)[0] - b * s2).abs() < 2e-3, "{what}");
-                assert!((hess.yy.get_pixel(x, y)[0] - c * s2).abs() < 2e-3, "{what}");
+                // f32 rounding of the smoothed quadratic (≈ 600 at these points), differenced.
+                let tolerance = if sigma < 3.0 { 1e-3 } else { 2e-3 };
+                assert!((hess.xx.get_pixel(x, y)[0] - a * s2).abs() < tolerance, "{what}");
+                assert!((hess.xy.get_pixel(x, y)[0] - b * s2).abs() < tolerance, "{what}");
+                assert!((hess.yy.get_pixel(x, y)[0] - c * s2).abs() < tolerance, "{what}");
             }
         }
     }

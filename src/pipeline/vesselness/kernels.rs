@@ -1,8 +1,10 @@
 //! Separable Gaussian-derivative kernels for the Hessian at one scale: Kroon's sampled kernels (the
-//! paper's) and our zero-sum, scale-normalised ones.
+//! paper's) and our zero-sum, scale-normalised ones (from σ = 3 a smoothing kernel and finite
+//! differences, [`Derivatives::SmoothedDifferences`]).
 //!
-//! Every kernel here is a 1-D *correlation* kernel `k` on the offsets `−radius..=radius`, applied as
-//! `out(i) = Σ_j k(j)·in(i + j)`, and stored as its non-negative half `k[0..=radius]`: the smoothing
+//! Every kernel here is a 1-D *correlation* kernel `k` on the offsets `−radius..=radius` (the
+//! finite differences on `−2..=2`), applied as `out(i) = Σ_j k(j)·in(i + j)`, and stored as its
+//! non-negative half `k[0..=radius]`: the smoothing
 //! and second-derivative kernels are even (`k(−j) = k(j)`), the first-derivative kernel is odd
 //! (`k(−j) = −k(j)`, `k(0) = 0`). The σ² scale normalisation (Lindeberg's γ = 2) is folded into the
 //! kernels: `second ⊗ smooth` and `first ⊗ first` give σ²-scaled second derivatives directly.
@@ -82,7 +84,8 @@ impl ScaleKernels {
         }
     }
 
-    /// Our kernels: sampled Gaussian derivatives on `−ceil(4σ)…ceil(4σ)`, corrected so that they are
+    /// Our kernels (below σ = [`SMOOTHED_DIFFERENCES_MIN_SIGMA`]; above, see the end): sampled
+    /// Gaussian derivatives on `−ceil(4σ)…ceil(4σ)`, corrected so that they are
     /// exact on polynomials up to degree 2, then × σ² (as a product), with reflecting borders.
     ///
     /// - `smooth` sums to 1;
@@ -143,8 +146,9 @@ impl ScaleKernels {
     ///
     /// The moments of [`Self::zero_sum`] hold (`Σ k(j)·j = σ`, `Σ k(j)·j²/2 = σ²`, `second` sums to
     /// 0), so a quadratic's Hessian is exact and a flat region reads 0; the differences are exact
-    /// up to degree 4 and their error on a frequency ω is ω⁵/30 (first) and ω⁶/90 (second) — on a
-    /// signal smoothed at σ ≥ 3 far below the f32 rounding of the rest. (Three-point central
+    /// up to degree 4 and their error on a frequency ω is ω⁵/30 (first) and ω⁶/90 (second): on a
+    /// signal smoothed at σ, at most ≈ 0.3 % of the peak response at σ = 3 and 0.1 % at σ = 4,
+    /// below the separable kernels' own difference from scikit-image's. (Three-point central
     /// differences blur like a box of variance ⅓ px²: 4 % of max|H| off scikit-image's cross term
     /// at σ = 4, where these are as close as the separable kernels.) It costs two 1-D convolutions
     /// a pixel and a few differences, where the separable kernels cost six convolutions.
@@ -259,13 +263,15 @@ mod tests {
         for sigma in [3.0f32, 4.0, 8.0, 32.0] {
             let k = ScaleKernels::zero_sum(sigma);
             assert_eq!(k.derivatives, Derivatives::SmoothedDifferences);
-            assert_eq!(k.smooth, ScaleKernels::zero_sum_separable(sigma).smooth, "σ={sigma}");
             let s = f64::from(sigma);
             let (first, second) = (full_kernel(&k.first, true), full_kernel(&k.second, false));
             assert_eq!(second.len(), 5);
-            assert!(sum(&first).abs() < 1e-6 * s && sum(&second).abs() < 1e-6 * s * s, "σ={sigma}");
+            assert!(sum(&second).abs() < 1e-6 * s * s, "σ={sigma}");
             assert!((moment(&first, 1) - s).abs() < 1e-6 * s, "σ={sigma}");
             assert!((moment(&second, 2) / 2.0 - s * s).abs() < 1e-6 * s * s, "σ={sigma}");
+            // Exact up to degree 4: the odd kernel's third moment and the even one's fourth vanish.
+            assert!(moment(&first, 3).abs() < 1e-5 * s, "σ={sigma}");
+            assert!(moment(&second, 4).abs() < 1e-5 * s * s, "σ={sigma}");
         }
     }
 
