@@ -57,59 +57,103 @@ pub fn label_components(mask: &Mask, connectivity: Connectivity) -> (Vec<u32>, V
 
 /// MATLAB `bwareaopen`: the mask with only the components of at least `min_area_px` pixels.
 ///
-/// Works on runs (maximal horizontal stretches of foreground) rather than pixels: each run is
-/// joined (union–find) with the runs of the row above it touches under `connectivity`, each
-/// component's size is the sum of its runs' lengths, and the runs of the components kept are
-/// written back. Masks are sparse, so this touches each foreground run a few times instead of every
-/// pixel's neighbours; the components, hence the result, are those of [`label_components`]
-/// (tested against [`remove_small_components_reference`]).
+/// Works on runs ([`RunComponents`]) rather than pixels: each component's size is the sum of its
+/// runs' lengths, and the runs of the components kept are written back. Masks are sparse, so this
+/// touches each foreground run a few times instead of every pixel's neighbours; the components,
+/// hence the result, are those of [`label_components`] (tested against
+/// [`remove_small_components_reference`]).
 pub fn remove_small_components(mask: &Mask, options: &SizeFilterOptions) -> Mask {
-    let (w, h) = (mask.width() as usize, mask.height() as usize);
-    let mut out = vec![0u8; w * h];
-    if w == 0 || h == 0 {
-        return Mask::from_raw(mask.width(), mask.height(), out).expect("one value per pixel");
+    let components = RunComponents::new(mask, options.connectivity);
+    let mut size = vec![0u32; components.runs.len()];
+    for (r, &(start, end)) in components.runs.iter().enumerate() {
+        size[components.root[r] as usize] += end - start;
     }
-    let fg = mask.as_raw();
-    // Runs `[start, end)` of the whole mask in raster order; `row_first[y]` indexes row y's first.
-    let mut runs: Vec<(u32, u32)> = Vec::new();
-    let mut row_first = Vec::with_capacity(h + 1);
-    for row in fg.chunks_exact(w) {
+    components.mask(mask.width(), mask.height(), |root| size[root] >= options.min_area_px)
+}
+
+/// The foreground of a mask as runs (maximal horizontal stretches) joined into its connected
+/// components: each run is joined (union–find) with the runs of the row above it touches under
+/// the connectivity. The components are those of [`label_components`].
+#[derive(Debug, Clone)]
+pub struct RunComponents {
+    /// Runs `[start, end)` of the whole mask in raster order.
+    pub runs: Vec<(u32, u32)>,
+    /// `row_first[y]..row_first[y + 1]` are row y's runs.
+    pub row_first: Vec<usize>,
+    /// Each run's component, named by the index of its first run.
+    pub root: Vec<u32>,
+}
+
+impl RunComponents {
+    /// The runs and components of `mask`'s foreground (non-zero pixels).
+    pub fn new(mask: &Mask, connectivity: Connectivity) -> RunComponents {
+        let (w, h) = (mask.width() as usize, mask.height() as usize);
+        let mut runs: Vec<(u32, u32)> = Vec::new();
+        let mut row_first = Vec::with_capacity(h + 1);
+        if w > 0 {
+            for row in mask.as_raw().chunks_exact(w) {
+                row_first.push(runs.len());
+                push_runs(row, &mut runs);
+            }
+        }
+        row_first.resize(h, runs.len());
         row_first.push(runs.len());
-        push_runs(row, &mut runs);
-    }
-    row_first.push(runs.len());
-    // Under 8-connectivity a run touches those of the row above that overlap it widened by one.
-    let reach = u32::from(options.connectivity == Connectivity::Eight);
-    let mut parent: Vec<u32> = (0..runs.len() as u32).collect();
-    for y in 1..h {
-        let (above, here) = (row_first[y - 1]..row_first[y], row_first[y]..row_first[y + 1]);
-        let mut a = above.start;
-        for r in here {
-            let (start, end) = runs[r];
-            // Runs above that end before this one starts (less the reach) touch no later run either.
-            while a < above.end && runs[a].1 + reach <= start {
-                a += 1;
-            }
-            let mut k = a;
-            while k < above.end && runs[k].0 < end + reach {
-                union(&mut parent, r, k);
-                k += 1;
-            }
-        }
-    }
-    let mut size = vec![0u32; runs.len()];
-    for (r, &(start, end)) in runs.iter().enumerate() {
-        size[find(&mut parent, r)] += end - start;
-    }
-    for (y, row) in out.chunks_exact_mut(w).enumerate() {
-        for r in row_first[y]..row_first[y + 1] {
-            if size[find(&mut parent, r)] >= options.min_area_px {
+        // Under 8-connectivity a run touches those of the row above that overlap it widened by one.
+        let reach = u32::from(connectivity == Connectivity::Eight);
+        let mut parent: Vec<u32> = (0..runs.len() as u32).collect();
+        for y in 1..h {
+            let (above, here) = (row_first[y - 1]..row_first[y], row_first[y]..row_first[y + 1]);
+            let mut a = above.start;
+            for r in here {
                 let (start, end) = runs[r];
-                row[start as usize..end as usize].fill(255);
+                // Runs above that end before this one starts (less the reach) touch no later run either.
+                while a < above.end && runs[a].1 + reach <= start {
+                    a += 1;
+                }
+                let mut k = a;
+                while k < above.end && runs[k].0 < end + reach {
+                    union(&mut parent, r, k);
+                    k += 1;
+                }
             }
         }
+        let root = (0..runs.len()).map(|r| find(&mut parent, r) as u32).collect();
+        RunComponents { runs, row_first, root }
     }
-    Mask::from_raw(mask.width(), mask.height(), out).expect("one value per pixel")
+
+    /// Per pixel of the `width × height` source mask, its component's root plus one, 0 on the
+    /// background: labels like [`label_components`]'s, numbered otherwise.
+    pub fn labels(&self, width: u32, height: u32) -> Vec<u32> {
+        let (w, h) = (width as usize, height as usize);
+        let mut labels = vec![0u32; w * h];
+        if w > 0 {
+            for (y, row) in labels.chunks_exact_mut(w).enumerate() {
+                for r in self.row_first[y]..self.row_first[y + 1] {
+                    let (start, end) = self.runs[r];
+                    row[start as usize..end as usize].fill(self.root[r] + 1);
+                }
+            }
+        }
+        labels
+    }
+
+    /// A `width × height` mask (the source mask's size) holding the runs of the components whose
+    /// root `keep` accepts, 255, else 0.
+    pub fn mask(&self, width: u32, height: u32, keep: impl Fn(usize) -> bool) -> Mask {
+        let (w, h) = (width as usize, height as usize);
+        let mut out = vec![0u8; w * h];
+        if w > 0 {
+            for (y, row) in out.chunks_exact_mut(w).enumerate() {
+                for r in self.row_first[y]..self.row_first[y + 1] {
+                    if keep(self.root[r] as usize) {
+                        let (start, end) = self.runs[r];
+                        row[start as usize..end as usize].fill(255);
+                    }
+                }
+            }
+        }
+        Mask::from_raw(width, height, out).expect("one value per pixel")
+    }
 }
 
 /// The runs `[start, end)` of non-zero values in `row`, appended to `runs`. All-zero stretches are
@@ -215,6 +259,25 @@ mod tests {
                         "{w}×{h} {o:?}"
                     );
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn run_labels_name_the_same_components() {
+        let mut rng = SplitMix64::new(0x1abe1);
+        for (w, h, density) in [(1, 1, 50), (1, 40, 50), (40, 1, 50), (97, 61, 45), (200, 150, 8)] {
+            let data = (0..w * h).map(|_| if rng.next_u64() % 100 < density { 255 } else { 0 }).collect();
+            let m = Mask::from_raw(w, h, data).unwrap();
+            let (want, _) = label_components(&m, Connectivity::Eight);
+            let got = RunComponents::new(&m, Connectivity::Eight).labels(w, h);
+            // One to one: the same pixels share a label in both, and background is 0 in both.
+            let mut pairs = std::collections::HashMap::new();
+            let mut back = std::collections::HashMap::new();
+            for (&a, &b) in want.iter().zip(&got) {
+                assert_eq!(a == 0, b == 0, "{w}×{h}");
+                assert_eq!(*pairs.entry(a).or_insert(b), b, "{w}×{h}");
+                assert_eq!(*back.entry(b).or_insert(a), a, "{w}×{h}");
             }
         }
     }

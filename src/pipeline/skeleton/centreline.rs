@@ -10,7 +10,7 @@
 //! (Borgefors, *Distance transformations in digital images*, CVGIP 34(3), 1986,
 //! doi:10.1016/0734-189X(86)90122-2).
 
-use crate::pipeline::components::label_components;
+use crate::pipeline::components::{RunComponents, label_components};
 use crate::pipeline::definitions::{Connectivity, GrayF32, Mask};
 
 /// Tunables of [`hysteresis_mask`].
@@ -26,6 +26,29 @@ pub const RING: [(i32, i32); 8] = [(0, -1), (1, -1), (1, 0), (1, 1), (0, 1), (-1
 
 /// Pixels above `low_ratio · level` whose 8-connected piece has a pixel above `level`.
 pub fn hysteresis_mask(vesselness: &GrayF32, level: f32, options: &CentrelineOptions) -> Mask {
+    let (w, h) = vesselness.dimensions();
+    let low = level * options.low_ratio;
+    let weak = vesselness.as_raw().iter().map(|&v| if v > low { 255 } else { 0 }).collect();
+    let weak = Mask::from_raw(w, h, weak).expect("one value per pixel");
+    // The weak pieces as runs ([`RunComponents`]): a piece is strong when one of its runs holds a
+    // pixel above `level`.
+    let pieces = RunComponents::new(&weak, Connectivity::Eight);
+    let mut strong = vec![false; pieces.runs.len()];
+    let v = vesselness.as_raw();
+    for y in 0..h as usize {
+        for r in pieces.row_first[y]..pieces.row_first[y + 1] {
+            let (start, end) = pieces.runs[r];
+            let row = &v[y * w as usize..];
+            if row[start as usize..end as usize].iter().any(|&v| v > level) {
+                strong[pieces.root[r] as usize] = true;
+            }
+        }
+    }
+    pieces.mask(w, h, |root| strong[root])
+}
+
+/// [`hysteresis_mask`] from [`label_components`], pixel by pixel: the reference.
+pub fn hysteresis_mask_reference(vesselness: &GrayF32, level: f32, options: &CentrelineOptions) -> Mask {
     let (w, h) = vesselness.dimensions();
     let low = level * options.low_ratio;
     let weak = vesselness.as_raw().iter().map(|&v| if v > low { 255 } else { 0 }).collect();
@@ -191,37 +214,39 @@ fn remove_corners_padded(p: &mut Padded, live: &[usize]) {
 pub fn distance_to_background(mask: &Mask) -> Vec<f32> {
     let (w, h) = (mask.width() as usize, mask.height() as usize);
     let big = u32::MAX / 2;
-    let mut d: Vec<u32> = mask.as_raw().iter().map(|&v| if v != 0 { big } else { 0 }).collect();
-    let at = |d: &[u32], x: isize, y: isize| -> u32 {
-        if x < 0 || y < 0 || x >= w as isize || y >= h as isize { 0 } else { d[y as usize * w + x as usize] }
-    };
-    for y in 0..h as isize {
-        for x in 0..w as isize {
-            let i = y as usize * w + x as usize;
+    // One pixel of background around the image, so that every pixel has its neighbours to read.
+    let pw = w + 2;
+    let mut d = vec![0u32; pw * (h + 2)];
+    for (row, padded) in mask.as_raw().chunks_exact(w.max(1)).zip(d.chunks_exact_mut(pw).skip(1)).take(h) {
+        for (p, &v) in padded[1..=w].iter_mut().zip(row) {
+            *p = if v != 0 { big } else { 0 };
+        }
+    }
+    for y in 1..=h {
+        for x in 1..=w {
+            let i = y * pw + x;
             if d[i] == 0 {
                 continue;
             }
-            let m = (at(&d, x - 1, y) + 3)
-                .min(at(&d, x, y - 1) + 3)
-                .min(at(&d, x - 1, y - 1) + 4)
-                .min(at(&d, x + 1, y - 1) + 4);
+            let m = (d[i - 1] + 3).min(d[i - pw] + 3).min(d[i - pw - 1] + 4).min(d[i - pw + 1] + 4);
             d[i] = d[i].min(m);
         }
     }
-    for y in (0..h as isize).rev() {
-        for x in (0..w as isize).rev() {
-            let i = y as usize * w + x as usize;
+    for y in (1..=h).rev() {
+        for x in (1..=w).rev() {
+            let i = y * pw + x;
             if d[i] == 0 {
                 continue;
             }
-            let m = (at(&d, x + 1, y) + 3)
-                .min(at(&d, x, y + 1) + 3)
-                .min(at(&d, x + 1, y + 1) + 4)
-                .min(at(&d, x - 1, y + 1) + 4);
+            let m = (d[i + 1] + 3).min(d[i + pw] + 3).min(d[i + pw + 1] + 4).min(d[i + pw - 1] + 4);
             d[i] = d[i].min(m);
         }
     }
-    d.iter().map(|&v| v as f32 / 3.0).collect()
+    let mut out = Vec::with_capacity(w * h);
+    for row in d.chunks_exact(pw).skip(1).take(h) {
+        out.extend(row[1..=w].iter().map(|&v| v as f32 / 3.0));
+    }
+    out
 }
 
 /// The indices of the non-zero bytes of `raw`, in order. Eight bytes are tested at once and a run
@@ -340,6 +365,30 @@ mod tests {
     }
 
     #[test]
+    fn hysteresis_by_runs_equals_the_pixel_reference() {
+        let mut noise = crate::test_noise::SplitMix64::new(0x5eed);
+        for (w, h) in [(1, 1), (1, 30), (30, 1), (64, 48), (97, 61)] {
+            // Smooth-ish random fields: sums of a few pseudo-random bumps, plus noise.
+            let bumps: Vec<(f32, f32, f32)> = (0..6)
+                .map(|_| {
+                    (noise.below(u64::from(w)) as f32, noise.below(u64::from(h)) as f32, 1.0 + noise.below(8) as f32)
+                })
+                .collect();
+            let v = GrayF32::from_fn(w, h, |x, y| {
+                let bump: f32 = bumps
+                    .iter()
+                    .map(|&(bx, by, r)| (-((x as f32 - bx).powi(2) + (y as f32 - by).powi(2)) / (r * r)).exp())
+                    .sum();
+                image::Luma([bump + 0.05 * noise.below(100) as f32 / 100.0])
+            });
+            for (level, low_ratio) in [(0.5, 0.5), (0.9, 0.3), (0.2, 1.0)] {
+                let o = CentrelineOptions { low_ratio };
+                assert_eq!(hysteresis_mask(&v, level, &o), hysteresis_mask_reference(&v, level, &o), "{w}×{h}");
+            }
+        }
+    }
+
+    #[test]
     fn hysteresis_keeps_weak_pixels_touching_strong_ones() {
         let v = GrayF32::from_fn(10, 3, |x, y| {
             image::Luma([match (x, y) {
@@ -361,6 +410,34 @@ mod tests {
         assert_eq!(d[4 * 20 + 10], 3.0);
         assert_eq!(d[2 * 20 + 10], 1.0);
         assert_eq!(d[0], 0.0);
+    }
+
+    #[test]
+    fn chamfer_distance_is_the_3_4_distance_to_the_nearest_background_pixel() {
+        // Brute force: 3·(max − min) + 4·min of |dx|, |dy| to every background pixel, the ring
+        // outside the image included; the two passes give it exactly.
+        let mut noise = crate::test_noise::SplitMix64::new(0xd157);
+        for (w, h, density) in [(1u32, 1u32, 90u64), (1, 12, 90), (12, 1, 90), (23, 17, 85), (31, 29, 95)] {
+            let m = Mask::from_fn(w, h, |_, _| image::Luma([if noise.below(100) < density { 255 } else { 0 }]));
+            let d = distance_to_background(&m);
+            let background: Vec<(i64, i64)> = (-1..=i64::from(h))
+                .flat_map(|y| (-1..=i64::from(w)).map(move |x| (x, y)))
+                .filter(|&(x, y)| {
+                    x < 0 || y < 0 || x >= i64::from(w) || y >= i64::from(h) || m.get_pixel(x as u32, y as u32)[0] == 0
+                })
+                .collect();
+            for y in 0..i64::from(h) {
+                for x in 0..i64::from(w) {
+                    let chamfer = |&(bx, by): &(i64, i64)| {
+                        let (a, b) = ((bx - x).abs(), (by - y).abs());
+                        3 * (a.max(b) - a.min(b)) + 4 * a.min(b)
+                    };
+                    let want = background.iter().map(chamfer).min().unwrap() as f32 / 3.0;
+                    let want = if m.get_pixel(x as u32, y as u32)[0] == 0 { 0.0 } else { want };
+                    assert_eq!(d[(y * i64::from(w) + x) as usize], want, "{w}×{h} at ({x}, {y})");
+                }
+            }
+        }
     }
 
     #[test]

@@ -11,7 +11,7 @@
 
 use std::collections::HashMap;
 
-use crate::pipeline::components::label_components;
+use crate::pipeline::components::RunComponents;
 use crate::pipeline::definitions::{Connectivity, Mask, Point};
 
 use super::centreline::{RING, nonzero_indices, remove_corners};
@@ -280,8 +280,9 @@ pub fn bridge_gaps(centreline: &Mask, options: &GraphOptions) -> Mask {
         return centreline.clone();
     }
     let graph = build_graph(centreline);
-    let (labels, sizes) = label_components(centreline, Connectivity::Eight);
-    let mut root: Vec<u32> = (0..sizes.len() as u32).collect();
+    let pieces = RunComponents::new(centreline, Connectivity::Eight);
+    let labels = pieces.labels(centreline.width(), centreline.height());
+    let mut root: Vec<u32> = (0..=pieces.runs.len() as u32).collect();
     fn find(root: &mut [u32], mut k: u32) -> u32 {
         while root[k as usize] != k {
             k = root[k as usize];
@@ -360,6 +361,7 @@ fn draw_line(mask: &mut Mask, a: (i64, i64), b: (i64, i64)) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::pipeline::components::label_components;
 
     fn mask(rows: &[&str]) -> Mask {
         Mask::from_fn(rows[0].len() as u32, rows.len() as u32, |x, y| {
