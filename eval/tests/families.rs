@@ -32,13 +32,14 @@ const fn floors(length_recall: f64, length_precision: f64, branch_recall: f64, m
     Floors { length_recall, length_precision, branch_recall, max_mean_abs_count_error: max_err }
 }
 
-/// `model=skeleton`, `default` preset, per family in [`Family::ALL`] order (measured at 7ea2d02: σ = 4 by smoothed differences).
+/// `model=skeleton`, `default` preset, per family in [`Family::ALL`] order (measured with the stem-stretch exemption of the colour rule, after 7ea2d02).
 const SKELETON_FLOORS: [Floors; 5] = [
-    // potted: measured 0.569 / 0.877 / 0.625 / 0.67 since σ = 4 differentiates the smoothed
-    // image (0.662 / 0.815 / 0.625 / 1.17 before; the 12-scene reporting set 0.781 → 0.776)
-    floors(0.52, 0.76, 0.57, 2.4),
+    // potted: measured 0.771 / 0.889 / 0.750 / 0.17 since a path that branches grow from is
+    // not judged by the colour of one straight stretch (a thin stem's stretch was taken for a
+    // rail: 0.569 / 0.877 / 0.625 / 0.67 at 7ea2d02, 0.662 / 0.815 / 0.625 / 1.17 before it)
+    floors(0.71, 0.82, 0.69, 1.2),
     floors(0.79, 0.95, 0.57, 6.8), // orchard-sky: 0.845 / 1.000 / 0.623 / 4.83
-    floors(0.47, 0.61, 0.31, 6.0), // orchard-row: 0.529 / 0.664 / 0.374 / 4.33
+    floors(0.47, 0.58, 0.31, 6.0), // orchard-row: 0.529 / 0.622 / 0.374 / 4.50
     floors(0.50, 0.72, 0.33, 5.8), // vine: 0.550 / 0.766 / 0.352 / 3.67
     floors(0.89, 0.88, 0.57, 2.8), // shrub: 0.923 / 0.935 / 0.629 / 1.67
 ];

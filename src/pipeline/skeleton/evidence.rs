@@ -6,7 +6,8 @@
 //! photo's border for most of its length is dropped (a frame, a case's edge); a straight path is
 //! dropped when it runs from one border of the photo to another (a wire, a frame edge), or when it
 //! is long and not plant-coloured, and so is a path with one long straight stretch that is not (a
-//! rail bending into the floor) (a grey pole, a white frame; bark and stems are
+//! rail bending into the floor) unless branches grow from it (a thin stem is as grey as the wall
+//! behind it: JPEG's halved chroma mixes them) (a grey pole, a white frame; bark and stems are
 //! green to brown, [`crate::pipeline::colour`]). Pieces with little centreline in all are clutter.
 //! A path shorter than a few of its own widths (`min_aspect`) is the midline of a blob, not a
 //! branch: a leaf blade with its petiole, a knot, a clump of foliage.
@@ -79,7 +80,13 @@ fn is_straight(points: &[Point], share: f64) -> bool {
 
 /// Whether `points` (a branch's centreline `width_px` wide, pixels of `photo`, the analysed image)
 /// is a straight man-made line rather than a branch, by the rules of the module doc.
-pub fn is_man_made(points: &[Point], photo: &RgbImage, width_px: f64, options: &EvidenceOptions) -> bool {
+pub fn is_man_made(
+    points: &[Point],
+    photo: &RgbImage,
+    width_px: f64,
+    has_branches: bool,
+    options: &EvidenceOptions,
+) -> bool {
     if points.len() < 2 {
         return false;
     }
@@ -99,8 +106,11 @@ pub fn is_man_made(points: &[Point], photo: &RgbImage, width_px: f64, options: &
             && (touches_border || !*pale.get_or_insert_with(|| is_pale_ridge(points, photo, width_px)))
     };
     // A long straight stretch (one segment of the simplified polyline) that is not plant-coloured:
-    // a rail or a frame that bends into the floor or a wall at its end.
-    if points.windows(2).any(|w| w[0].distance(w[1]) >= options.man_made_px && not_plant(&sample(w, 1.0))) {
+    // a rail or a frame that bends into the floor or a wall at its end. Not asked of a path that
+    // branches grow from: a thin stem's colour is mostly its background's (module doc).
+    if !has_branches
+        && points.windows(2).any(|w| w[0].distance(w[1]) >= options.man_made_px && not_plant(&sample(w, 1.0)))
+    {
         return true;
     }
     let length = polyline_length(points);
@@ -261,25 +271,29 @@ mod tests {
     fn a_wire_across_the_photo_and_a_grey_pole_are_man_made_a_bent_grey_root_is_not() {
         let grey = RgbImage::from_pixel(200, 160, image::Rgb([128, 128, 128]));
         let wire = [Point::new(0.0, 40.0), Point::new(199.0, 44.0)];
-        assert!(is_man_made(&wire, &grey, 3.0, &OPTIONS));
+        assert!(is_man_made(&wire, &grey, 3.0, false, &OPTIONS));
         let pole = [Point::new(100.0, 20.0), Point::new(101.0, 150.0)];
-        assert!(is_man_made(&pole, &grey, 3.0, &OPTIONS));
+        assert!(is_man_made(&pole, &grey, 3.0, false, &OPTIONS));
         let bent = [Point::new(100.0, 20.0), Point::new(120.0, 80.0), Point::new(101.0, 150.0)];
-        assert!(!is_man_made(&bent, &grey, 3.0, &OPTIONS));
+        assert!(!is_man_made(&bent, &grey, 3.0, false, &OPTIONS));
         let rail = [Point::new(60.0, 10.0), Point::new(60.0, 130.0), Point::new(90.0, 140.0)];
-        assert!(is_man_made(&rail, &grey, 3.0, &OPTIONS), "a rail bending into the floor");
+        assert!(is_man_made(&rail, &grey, 3.0, false, &OPTIONS), "a rail bending into the floor");
+        // The same shape with branches growing from it is a stem whose straight stretch is thin
+        // enough to take its background's colour; straight over its whole length it would not be.
+        assert!(!is_man_made(&rail, &grey, 3.0, true, &OPTIONS), "a bent stem that branches grow from");
+        assert!(is_man_made(&pole, &grey, 3.0, true, &OPTIONS), "a straight grey pole, branches or not");
         let short = [Point::new(100.0, 20.0), Point::new(100.0, 80.0)];
-        assert!(!is_man_made(&short, &grey, 3.0, &OPTIONS));
+        assert!(!is_man_made(&short, &grey, 3.0, false, &OPTIONS));
         let frame =
             [Point::new(10.0, 158.0), Point::new(100.0, 157.0), Point::new(190.0, 159.0), Point::new(197.0, 120.0)];
-        assert!(is_man_made(&frame, &grey, 3.0, &OPTIONS), "along the bottom edge, bent at the corner");
+        assert!(is_man_made(&frame, &grey, 3.0, false, &OPTIONS), "along the bottom edge, bent at the corner");
     }
 
     #[test]
     fn a_long_straight_brown_stem_stays() {
         let bark = RgbImage::from_pixel(200, 160, image::Rgb([110, 80, 40]));
         let stem = [Point::new(100.0, 20.0), Point::new(101.0, 150.0)];
-        assert!(!is_man_made(&stem, &bark, 3.0, &OPTIONS));
+        assert!(!is_man_made(&stem, &bark, 3.0, false, &OPTIONS));
     }
 
     #[test]
@@ -291,14 +305,14 @@ mod tests {
         let (paper, wall) = (stripe([235, 230, 215], [120, 120, 120]), stripe([120, 120, 120], [225, 225, 220]));
         let straight = [Point::new(100.0, 20.0), Point::new(100.0, 150.0)];
         assert!(is_pale_ridge(&straight, &paper, 5.0));
-        assert!(!is_man_made(&straight, &paper, 5.0, &OPTIONS));
+        assert!(!is_man_made(&straight, &paper, 5.0, false, &OPTIONS));
         assert!(!is_pale_ridge(&straight, &wall, 5.0));
-        assert!(is_man_made(&straight, &wall, 5.0, &OPTIONS));
+        assert!(is_man_made(&straight, &wall, 5.0, false, &OPTIONS));
         let across = [Point::new(0.0, 40.0), Point::new(199.0, 44.0)];
-        assert!(is_man_made(&across, &paper, 5.0, &OPTIONS), "border to border stays man-made, pale or not");
+        assert!(is_man_made(&across, &paper, 5.0, false, &OPTIONS), "border to border stays man-made, pale or not");
         let from_top = [Point::new(100.0, 0.0), Point::new(100.0, 150.0)];
         assert!(is_pale_ridge(&from_top, &paper, 5.0));
-        assert!(is_man_made(&from_top, &paper, 5.0, &OPTIONS), "a pale stripe entering from the border");
+        assert!(is_man_made(&from_top, &paper, 5.0, false, &OPTIONS), "a pale stripe entering from the border");
     }
 
     #[test]

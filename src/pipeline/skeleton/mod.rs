@@ -118,10 +118,18 @@ pub fn trace_branches(
         .collect();
     let length = |k: usize| graph::path_length(&traced[k].pixels);
     let mean_width: Vec<f64> = traced.iter().map(|t| hierarchy::mean_width(&t.pixels, &width, stride)).collect();
+    // Whether a traced path of branch length grows from each path (kept or not: a stem's leaves
+    // may all go).
+    let mut has_child = vec![false; traced.len()];
+    for k in (0..traced.len()).filter(|&k| length(k) >= ev.min_branch_px) {
+        if let Some(q) = traced[k].parent {
+            has_child[q] = true;
+        }
+    }
     let mut keep: Vec<bool> = (0..traced.len())
         .map(|k| {
             length(k) >= ev.min_branch_px.max(ev.min_aspect * mean_width[k])
-                && !evidence::is_man_made(&polylines[k], photo, mean_width[k], ev)
+                && !evidence::is_man_made(&polylines[k], photo, mean_width[k], has_child[k], ev)
                 && !evidence::is_edge(&polylines[k], photo, mean_width[k], ev)
         })
         .collect();
@@ -150,14 +158,7 @@ pub fn trace_branches(
     for k in 0..traced.len() {
         keep[k] = keep[k] && tree_length[&root[k]] >= ev.min_tree_px;
     }
-    // A kept path standing alone: no kept parent, and nothing of branch length growing from it
-    // (whether or not the blob, colour or edge rules kept that child: a stem's leaves may all go).
-    let mut has_child = vec![false; traced.len()];
-    for k in (0..traced.len()).filter(|&k| length(k) >= ev.min_branch_px) {
-        if let Some(q) = traced[k].parent {
-            has_child[q] = true;
-        }
-    }
+    // A kept path standing alone: no kept parent, and nothing of branch length growing from it.
     for k in 0..traced.len() {
         if keep[k] && parent[k].is_none() && !has_child[k] && evidence::is_lone_pole(&polylines[k], photo, ev) {
             keep[k] = false;
