@@ -91,7 +91,8 @@ impl RunComponents {
         let mut runs: Vec<(u32, u32)> = Vec::new();
         let mut row_first = Vec::with_capacity(h + 1);
         if w > 0 {
-            for row in mask.as_raw().chunks_exact(w) {
+            // `as_raw` may hold more than the image (`from_raw` accepts a longer buffer).
+            for row in mask.as_raw()[..w * h].chunks_exact(w) {
                 row_first.push(runs.len());
                 push_runs(row, &mut runs);
             }
@@ -261,6 +262,14 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn a_buffer_longer_than_the_image_is_read_as_the_image() {
+        // `from_raw` accepts a longer buffer; the pixels past width × height are not the image's.
+        let m = Mask::from_raw(2, 1, vec![0, 0, 255, 255]).unwrap();
+        let o = SizeFilterOptions { min_area_px: 1, connectivity: Connectivity::Eight };
+        assert_eq!(remove_small_components(&m, &o).as_raw(), &[0, 0]);
     }
 
     #[test]

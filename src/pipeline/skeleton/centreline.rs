@@ -28,13 +28,13 @@ pub const RING: [(i32, i32); 8] = [(0, -1), (1, -1), (1, 0), (1, 1), (0, 1), (-1
 pub fn hysteresis_mask(vesselness: &GrayF32, level: f32, options: &CentrelineOptions) -> Mask {
     let (w, h) = vesselness.dimensions();
     let low = level * options.low_ratio;
-    let weak = vesselness.as_raw().iter().map(|&v| if v > low { 255 } else { 0 }).collect();
+    let v = &vesselness.as_raw()[..w as usize * h as usize];
+    let weak = v.iter().map(|&v| if v > low { 255 } else { 0 }).collect();
     let weak = Mask::from_raw(w, h, weak).expect("one value per pixel");
     // The weak pieces as runs ([`RunComponents`]): a piece is strong when one of its runs holds a
     // pixel above `level`.
     let pieces = RunComponents::new(&weak, Connectivity::Eight);
     let mut strong = vec![false; pieces.runs.len()];
-    let v = vesselness.as_raw();
     for y in 0..h as usize {
         for r in pieces.row_first[y]..pieces.row_first[y + 1] {
             let (start, end) = pieces.runs[r];
@@ -367,25 +367,32 @@ mod tests {
     #[test]
     fn hysteresis_by_runs_equals_the_pixel_reference() {
         let mut noise = crate::test_noise::SplitMix64::new(0x5eed);
+        let mut weak_pieces_dropped = 0;
         for (w, h) in [(1, 1), (1, 30), (30, 1), (64, 48), (97, 61)] {
-            // Smooth-ish random fields: sums of a few pseudo-random bumps, plus noise.
-            let bumps: Vec<(f32, f32, f32)> = (0..6)
+            // Smooth-ish random fields: a few pseudo-random bumps of several heights, plus noise,
+            // so that some weak pieces have no strong pixel.
+            let bumps: Vec<(f32, f32, f32, f32)> = (0..6)
                 .map(|_| {
-                    (noise.below(u64::from(w)) as f32, noise.below(u64::from(h)) as f32, 1.0 + noise.below(8) as f32)
+                    let (x, y) = (noise.below(u64::from(w)) as f32, noise.below(u64::from(h)) as f32);
+                    (x, y, 1.0 + noise.below(8) as f32, 0.2 + 0.1 * noise.below(10) as f32)
                 })
                 .collect();
             let v = GrayF32::from_fn(w, h, |x, y| {
                 let bump: f32 = bumps
                     .iter()
-                    .map(|&(bx, by, r)| (-((x as f32 - bx).powi(2) + (y as f32 - by).powi(2)) / (r * r)).exp())
+                    .map(|&(bx, by, r, a)| a * (-((x as f32 - bx).powi(2) + (y as f32 - by).powi(2)) / (r * r)).exp())
                     .sum();
                 image::Luma([bump + 0.05 * noise.below(100) as f32 / 100.0])
             });
             for (level, low_ratio) in [(0.5, 0.5), (0.9, 0.3), (0.2, 1.0)] {
                 let o = CentrelineOptions { low_ratio };
-                assert_eq!(hysteresis_mask(&v, level, &o), hysteresis_mask_reference(&v, level, &o), "{w}×{h}");
+                let want = hysteresis_mask_reference(&v, level, &o);
+                assert_eq!(hysteresis_mask(&v, level, &o), want, "{w}×{h}");
+                let weak = v.as_raw().iter().filter(|&&v| v > level * low_ratio).count();
+                weak_pieces_dropped += usize::from(want.as_raw().iter().filter(|&&m| m != 0).count() < weak);
             }
         }
+        assert!(weak_pieces_dropped > 0, "no case drops a weak piece: a mask kept whole would pass");
     }
 
     #[test]

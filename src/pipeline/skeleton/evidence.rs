@@ -5,10 +5,10 @@
 //! `straight_share` of its length (and at least 1.5 px) of its chord. A path that runs along the
 //! photo's border for most of its length is dropped (a frame, a case's edge); a straight path is
 //! dropped when it runs from one border of the photo to another (a wire, a frame edge), or when it
-//! is long and not plant-coloured, and so is a path with one long straight stretch that is not (a
+//! is long and not plant-coloured (a grey pole, a white frame; bark and stems are green to brown,
+//! [`crate::pipeline::colour`]), and so is a path with one long straight stretch that is not (a
 //! rail bending into the floor) unless branches grow from it (a thin stem is as grey as the wall
-//! behind it: JPEG's halved chroma mixes them) (a grey pole, a white frame; bark and stems are
-//! green to brown, [`crate::pipeline::colour`]). Pieces with little centreline in all are clutter.
+//! behind it: JPEG's halved chroma mixes them). Pieces with little centreline in all are clutter.
 //! A path shorter than a few of its own widths (`min_aspect`) is the midline of a blob, not a
 //! branch: a leaf blade with its petiole, a knot, a clump of foliage.
 //!
@@ -79,7 +79,9 @@ fn is_straight(points: &[Point], share: f64) -> bool {
 }
 
 /// Whether `points` (a branch's centreline `width_px` wide, pixels of `photo`, the analysed image)
-/// is a straight man-made line rather than a branch, by the rules of the module doc.
+/// is a straight man-made line rather than a branch, by the rules of the module doc;
+/// `has_branches`: whether a traced path of branch length grows from it (such a path is not
+/// judged by the colour of one straight stretch).
 pub fn is_man_made(
     points: &[Point],
     photo: &RgbImage,
