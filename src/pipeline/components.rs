@@ -68,7 +68,7 @@ pub fn remove_small_components(mask: &Mask, options: &SizeFilterOptions) -> Mask
     for (r, &(start, end)) in components.runs.iter().enumerate() {
         size[components.root[r] as usize] += end - start;
     }
-    components.mask(mask.width(), mask.height(), |root| size[root] >= options.min_area_px)
+    components.mask(|root| size[root] >= options.min_area_px)
 }
 
 /// The foreground of a mask as runs (maximal horizontal stretches) joined into its connected
@@ -76,6 +76,8 @@ pub fn remove_small_components(mask: &Mask, options: &SizeFilterOptions) -> Mask
 /// the connectivity. The components are those of [`label_components`].
 #[derive(Debug, Clone)]
 pub struct RunComponents {
+    /// The mask's width and height.
+    pub dimensions: (u32, u32),
     /// Runs `[start, end)` of the whole mask in raster order.
     pub runs: Vec<(u32, u32)>,
     /// `row_first[y]..row_first[y + 1]` are row y's runs.
@@ -119,13 +121,13 @@ impl RunComponents {
             }
         }
         let root = (0..runs.len()).map(|r| find(&mut parent, r) as u32).collect();
-        RunComponents { runs, row_first, root }
+        RunComponents { dimensions: mask.dimensions(), runs, row_first, root }
     }
 
-    /// Per pixel of the `width × height` source mask, its component's root plus one, 0 on the
-    /// background: labels like [`label_components`]'s, numbered otherwise.
-    pub fn labels(&self, width: u32, height: u32) -> Vec<u32> {
-        let (w, h) = (width as usize, height as usize);
+    /// Per pixel of the source mask, its component's root plus one, 0 on the background: labels
+    /// like [`label_components`]'s, numbered otherwise.
+    pub fn labels(&self) -> Vec<u32> {
+        let (w, h) = (self.dimensions.0 as usize, self.dimensions.1 as usize);
         let mut labels = vec![0u32; w * h];
         if w > 0 {
             for (y, row) in labels.chunks_exact_mut(w).enumerate() {
@@ -138,9 +140,10 @@ impl RunComponents {
         labels
     }
 
-    /// A `width × height` mask (the source mask's size) holding the runs of the components whose
-    /// root `keep` accepts, 255, else 0.
-    pub fn mask(&self, width: u32, height: u32, keep: impl Fn(usize) -> bool) -> Mask {
+    /// A mask of the source mask's size holding the runs of the components whose root `keep`
+    /// accepts, 255, else 0.
+    pub fn mask(&self, keep: impl Fn(usize) -> bool) -> Mask {
+        let (width, height) = self.dimensions;
         let (w, h) = (width as usize, height as usize);
         let mut out = vec![0u8; w * h];
         if w > 0 {
@@ -279,7 +282,7 @@ mod tests {
             let data = (0..w * h).map(|_| if rng.next_u64() % 100 < density { 255 } else { 0 }).collect();
             let m = Mask::from_raw(w, h, data).unwrap();
             let (want, _) = label_components(&m, Connectivity::Eight);
-            let got = RunComponents::new(&m, Connectivity::Eight).labels(w, h);
+            let got = RunComponents::new(&m, Connectivity::Eight).labels();
             // One to one: the same pixels share a label in both, and background is 0 in both.
             let mut pairs = std::collections::HashMap::new();
             let mut back = std::collections::HashMap::new();

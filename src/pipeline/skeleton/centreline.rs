@@ -27,10 +27,8 @@ pub const RING: [(i32, i32); 8] = [(0, -1), (1, -1), (1, 0), (1, 1), (0, 1), (-1
 /// Pixels above `low_ratio · level` whose 8-connected piece has a pixel above `level`.
 pub fn hysteresis_mask(vesselness: &GrayF32, level: f32, options: &CentrelineOptions) -> Mask {
     let (w, h) = vesselness.dimensions();
-    let low = level * options.low_ratio;
     let v = &vesselness.as_raw()[..w as usize * h as usize];
-    let weak = v.iter().map(|&v| if v > low { 255 } else { 0 }).collect();
-    let weak = Mask::from_raw(w, h, weak).expect("one value per pixel");
+    let weak = weak_mask(vesselness, level * options.low_ratio);
     // The weak pieces as runs ([`RunComponents`]): a piece is strong when one of its runs holds a
     // pixel above `level`.
     let pieces = RunComponents::new(&weak, Connectivity::Eight);
@@ -44,15 +42,13 @@ pub fn hysteresis_mask(vesselness: &GrayF32, level: f32, options: &CentrelineOpt
             }
         }
     }
-    pieces.mask(w, h, |root| strong[root])
+    pieces.mask(|root| strong[root])
 }
 
 /// [`hysteresis_mask`] from [`label_components`], pixel by pixel: the reference.
 pub fn hysteresis_mask_reference(vesselness: &GrayF32, level: f32, options: &CentrelineOptions) -> Mask {
     let (w, h) = vesselness.dimensions();
-    let low = level * options.low_ratio;
-    let weak = vesselness.as_raw().iter().map(|&v| if v > low { 255 } else { 0 }).collect();
-    let weak = Mask::from_raw(w, h, weak).expect("one value per pixel");
+    let weak = weak_mask(vesselness, level * options.low_ratio);
     let (labels, sizes) = label_components(&weak, Connectivity::Eight);
     let mut strong = vec![false; sizes.len()];
     for (&label, &v) in labels.iter().zip(vesselness.as_raw()) {
@@ -64,8 +60,36 @@ pub fn hysteresis_mask_reference(vesselness: &GrayF32, level: f32, options: &Cen
     Mask::from_raw(w, h, raw).expect("one value per pixel")
 }
 
-/// A `(w + 2) × (h + 2)` copy of `mask` as 0/1 with a background border, so that every pixel of
-/// the image has 8 neighbours to read.
+/// The pixels of `vesselness` above `low` (the image's `width × height` of its buffer).
+fn weak_mask(vesselness: &GrayF32, low: f32) -> Mask {
+    let (w, h) = vesselness.dimensions();
+    let v = &vesselness.as_raw()[..w as usize * h as usize];
+    Mask::from_raw(w, h, v.iter().map(|&v| if v > low { 255 } else { 0 }).collect()).expect("one value per pixel")
+}
+
+/// `mask` as a `(w + 2) × (h + 2)` row-major copy, each pixel through `value`, with a border of
+/// `T::default()` (the background), so that every pixel of the image has 8 neighbours to read.
+fn padded_copy<T: Copy + Default>(mask: &Mask, value: impl Fn(u8) -> T) -> Vec<T> {
+    let (w, h) = (mask.width() as usize, mask.height() as usize);
+    let mut padded = vec![T::default(); (w + 2) * (h + 2)];
+    for (row, out) in mask.as_raw().chunks_exact(w.max(1)).zip(padded.chunks_exact_mut(w + 2).skip(1)).take(h) {
+        for (p, &v) in out[1..=w].iter_mut().zip(row) {
+            *p = value(v);
+        }
+    }
+    padded
+}
+
+/// The `w × h` image inside a [`padded_copy`], row-major, each value through `value`.
+fn unpadded<T: Copy, U>(padded: &[T], w: usize, h: usize, value: impl Fn(T) -> U) -> Vec<U> {
+    let mut out = Vec::with_capacity(w * h);
+    for row in padded.chunks_exact(w + 2).skip(1).take(h) {
+        out.extend(row[1..=w].iter().map(|&v| value(v)));
+    }
+    out
+}
+
+/// A `(w + 2) × (h + 2)` copy of `mask` as 0/1 with a background border ([`padded_copy`]).
 struct Padded {
     w: usize,
     px: Vec<u8>,
@@ -73,14 +97,7 @@ struct Padded {
 
 impl Padded {
     fn new(mask: &Mask) -> Padded {
-        let (w, h) = (mask.width() as usize, mask.height() as usize);
-        let mut px = vec![0u8; (w + 2) * (h + 2)];
-        for (row, padded) in mask.as_raw().chunks_exact(w.max(1)).zip(px.chunks_exact_mut(w + 2).skip(1)).take(h) {
-            for (p, &v) in padded[1..=w].iter_mut().zip(row) {
-                *p = u8::from(v != 0);
-            }
-        }
-        Padded { w: w + 2, px }
+        Padded { w: mask.width() as usize + 2, px: padded_copy(mask, |v| u8::from(v != 0)) }
     }
 
     /// The 8 neighbours of padded index `i` as bits, ring order from bit 0 (N) to bit 7 (NW).
@@ -92,11 +109,7 @@ impl Padded {
     }
 
     fn into_mask(self, width: u32, height: u32) -> Mask {
-        let (w, inner) = (self.w, width as usize);
-        let mut raw = Vec::with_capacity(inner * height as usize);
-        for row in self.px.chunks_exact(w).skip(1).take(height as usize) {
-            raw.extend(row[1..=inner].iter().map(|&v| 255 * v));
-        }
+        let raw = unpadded(&self.px, width as usize, height as usize, |v| 255 * v);
         Mask::from_raw(width, height, raw).expect("one value per pixel")
     }
 }
@@ -216,12 +229,7 @@ pub fn distance_to_background(mask: &Mask) -> Vec<f32> {
     let big = u32::MAX / 2;
     // One pixel of background around the image, so that every pixel has its neighbours to read.
     let pw = w + 2;
-    let mut d = vec![0u32; pw * (h + 2)];
-    for (row, padded) in mask.as_raw().chunks_exact(w.max(1)).zip(d.chunks_exact_mut(pw).skip(1)).take(h) {
-        for (p, &v) in padded[1..=w].iter_mut().zip(row) {
-            *p = if v != 0 { big } else { 0 };
-        }
-    }
+    let mut d = padded_copy(mask, |v| if v != 0 { big } else { 0u32 });
     for y in 1..=h {
         for x in 1..=w {
             let i = y * pw + x;
@@ -242,11 +250,7 @@ pub fn distance_to_background(mask: &Mask) -> Vec<f32> {
             d[i] = d[i].min(m);
         }
     }
-    let mut out = Vec::with_capacity(w * h);
-    for row in d.chunks_exact(pw).skip(1).take(h) {
-        out.extend(row[1..=w].iter().map(|&v| v as f32 / 3.0));
-    }
-    out
+    unpadded(&d, w, h, |v| v as f32 / 3.0)
 }
 
 /// The indices of the non-zero bytes of `raw`, in order. Eight bytes are tested at once and a run

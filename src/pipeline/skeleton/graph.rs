@@ -281,7 +281,7 @@ pub fn bridge_gaps(centreline: &Mask, options: &GraphOptions) -> Mask {
     }
     let graph = build_graph(centreline);
     let pieces = RunComponents::new(centreline, Connectivity::Eight);
-    let labels = pieces.labels(centreline.width(), centreline.height());
+    let labels = pieces.labels();
     let mut root: Vec<u32> = (0..=pieces.runs.len() as u32).collect();
     fn find(root: &mut [u32], mut k: u32) -> u32 {
         while root[k as usize] != k {

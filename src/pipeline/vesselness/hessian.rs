@@ -228,6 +228,37 @@ pub fn eigenvalues(xx: f32, xy: f32, yy: f32) -> (f32, f32) {
     if plus.abs() > minus.abs() { (minus, plus) } else { (plus, minus) }
 }
 
+/// Which image row each slot of a ring of row buffers holds: image row `s` in slot `s mod slots`,
+/// and after the slots one row of zeros for positions outside the image under [`Border::Zero`].
+#[derive(Debug, Clone)]
+struct RowRing {
+    height: usize,
+    border: Border,
+    held: Vec<Option<usize>>,
+}
+
+impl RowRing {
+    fn new(slots: usize, height: usize, border: Border) -> Self {
+        RowRing { height, border, held: vec![None; slots] }
+    }
+
+    /// The slot holding position `i` of the column axis (the zero row's, `slots`, outside the
+    /// image under [`Border::Zero`]), and the image row the caller must write into it first when
+    /// the slot did not hold it (the slot is marked as holding it).
+    fn slot(&mut self, i: isize) -> (usize, Option<usize>) {
+        let slots = self.held.len();
+        let Some(s) = source_index(i, self.height, self.border) else {
+            return (slots, None);
+        };
+        let slot = s % slots;
+        if self.held[slot] == Some(s) {
+            return (slot, None);
+        }
+        self.held[slot] = Some(s);
+        (slot, Some(s))
+    }
+}
+
 /// The rows one task holds to give Hessian rows, by the kernels' [`Derivatives`].
 #[derive(Debug, Clone)]
 enum Window<'k> {
@@ -238,15 +269,13 @@ enum Window<'k> {
 impl<'k> Window<'k> {
     /// An empty window over an image of `width × height` (both non-zero) for `kernels`.
     fn new(width: usize, height: usize, kernels: &'k ScaleKernels) -> Self {
-        if kernels.derivatives == Derivatives::SmoothedDifferences {
-            // Zero padding would put a step at the border of the smoothed image: another operator
-            // than the zero-padded separable one, so not offered.
-            assert_eq!(kernels.border, Border::Reflect, "smoothed differences reflect at the border");
-            assert_eq!(kernels.first.len(), kernels.second.len(), "first and second differences of one half-width");
-        }
         match kernels.derivatives {
             Derivatives::Separable => Window::Separable(RowWindow::new(width, height, kernels)),
             Derivatives::SmoothedDifferences => {
+                // Zero padding would put a step at the border of the smoothed image: another
+                // operator than the zero-padded separable one, so not offered.
+                assert_eq!(kernels.border, Border::Reflect, "smoothed differences reflect at the border");
+                assert_eq!(kernels.first.len(), kernels.second.len(), "first and second differences of one half-width");
                 Window::SmoothedDifferences(DifferenceWindow::new(width, height, kernels))
             }
         }
@@ -273,13 +302,11 @@ impl<'k> Window<'k> {
 #[derive(Debug, Clone)]
 struct DifferenceWindow<'k> {
     width: usize,
-    height: usize,
     kernels: &'k ScaleKernels,
     /// The differences' half-width.
     d: usize,
-    slots: usize,
     /// The image row in each slot of `across`.
-    held: Vec<Option<usize>>,
+    held: RowRing,
     /// `slots + 1` rows smoothed along the row, the last one 0.
     across: Vec<f32>,
     /// One image row with `radius` border values on each side.
@@ -287,7 +314,7 @@ struct DifferenceWindow<'k> {
     /// For each tap j = 0..=radius, the offsets in `padded` of the columns x + j and x − j.
     columns: Vec<(usize, usize)>,
     /// The image row in each slot of `smoothed`.
-    smoothed_held: Vec<Option<usize>>,
+    smoothed_held: RowRing,
     /// `2·d + 1` rows of S and a row of zeros, each `width + 2·d` long.
     smoothed: Vec<f32>,
     /// The offsets in `smoothed` of S's rows `y − d ..= y + d`.
@@ -307,15 +334,13 @@ impl<'k> DifferenceWindow<'k> {
         let (r, slots) = (kernels.radius, (2 * kernels.radius + 1).min(height));
         DifferenceWindow {
             width,
-            height,
             kernels,
             d,
-            slots,
-            held: vec![None; slots],
+            held: RowRing::new(slots, height, kernels.border),
             across: vec![0.0; (slots + 1) * width],
             padded: vec![0.0; width + 2 * r],
             columns: (0..=r).map(|j| (r + j, r - j)).collect(),
-            smoothed_held: vec![None; 2 * d + 1],
+            smoothed_held: RowRing::new(2 * d + 1, height, kernels.border),
             smoothed: vec![0.0; (2 * d + 2) * (width + 2 * d)],
             smoothed_rows: Vec::with_capacity(2 * d + 1),
             rows: Vec::with_capacity(r + 1),
@@ -375,12 +400,9 @@ impl<'k> DifferenceWindow<'k> {
     /// columns), after computing the image row it maps to if its slot does not hold it yet.
     fn smoothed_offset(&mut self, image: &[f32], i: isize) -> usize {
         let (w, d) = (self.width, self.d);
-        let (stride, ring) = (w + 2 * d, 2 * d + 1);
-        let Some(s) = source_index(i, self.height, self.kernels.border) else {
-            return ring * stride;
-        };
-        let slot = s % ring;
-        if self.smoothed_held[slot] != Some(s) {
+        let stride = w + 2 * d;
+        let (slot, fill) = self.smoothed_held.slot(i);
+        if let Some(s) = fill {
             self.rows.clear();
             for j in 0..=self.kernels.radius as isize {
                 let (down, up) = (self.across_offset(image, s as isize + j), self.across_offset(image, s as isize - j));
@@ -390,7 +412,6 @@ impl<'k> DifferenceWindow<'k> {
             let (taps, offsets) = (&self.kernels.smooth, &self.rows);
             smooth_row(&self.across, taps, offsets, &mut out[d..d + w]);
             pad_sides(out, d, self.kernels.border);
-            self.smoothed_held[slot] = Some(s);
         }
         slot * stride
     }
@@ -399,15 +420,11 @@ impl<'k> DifferenceWindow<'k> {
     /// row, after smoothing the image row it maps to if its slot does not hold it yet.
     fn across_offset(&mut self, image: &[f32], i: isize) -> usize {
         let w = self.width;
-        let Some(s) = source_index(i, self.height, self.kernels.border) else {
-            return self.slots * w;
-        };
-        let slot = s % self.slots;
-        if self.held[slot] != Some(s) {
+        let (slot, fill) = self.held.slot(i);
+        if let Some(s) = fill {
             pad_row(&image[s * w..(s + 1) * w], self.kernels, &mut self.padded);
             let out = &mut self.across[slot * w..(slot + 1) * w];
             smooth_row(&self.padded, &self.kernels.smooth, &self.columns, out);
-            self.held[slot] = Some(s);
         }
         slot * w
     }
@@ -424,11 +441,9 @@ impl<'k> DifferenceWindow<'k> {
 #[derive(Debug, Clone)]
 struct RowWindow<'k> {
     width: usize,
-    height: usize,
     kernels: &'k ScaleKernels,
-    slots: usize,
     /// The image row in each slot.
-    held: Vec<Option<usize>>,
+    held: RowRing,
     /// Smooth, first, second: `slots + 1` rows each, the last one 0.
     planes: [Vec<f32>; 3],
     /// One image row with `radius` border values on each side.
@@ -446,10 +461,8 @@ impl<'k> RowWindow<'k> {
         let slots = (2 * kernels.radius + 1).min(height);
         RowWindow {
             width,
-            height,
             kernels,
-            slots,
-            held: vec![None; slots],
+            held: RowRing::new(slots, height, kernels.border),
             planes: std::array::from_fn(|_| vec![0.0; (slots + 1) * width]),
             padded: vec![0.0; width + 2 * kernels.radius],
             out: std::array::from_fn(|_| vec![0.0; width]),
@@ -476,16 +489,12 @@ impl<'k> RowWindow<'k> {
     /// filtering the image row it maps to if its slot does not hold it yet.
     fn offset(&mut self, image: &[f32], i: isize) -> usize {
         let w = self.width;
-        let Some(s) = source_index(i, self.height, self.kernels.border) else {
-            return self.slots * w;
-        };
-        let slot = s % self.slots;
-        if self.held[slot] != Some(s) {
+        let (slot, fill) = self.held.slot(i);
+        if let Some(s) = fill {
             let at = slot * w..(slot + 1) * w;
             let [smooth, first, second] = &mut self.planes;
             let out = [&mut smooth[at.clone()], &mut first[at.clone()], &mut second[at]];
             filter_row(&image[s * w..(s + 1) * w], self.kernels, &mut self.padded, out);
-            self.held[slot] = Some(s);
         }
         slot * w
     }

@@ -94,7 +94,7 @@ impl ScaleKernels {
     ///
     /// Because `second` sums to zero, a flat region reads 0 at any brightness, unlike [`Self::kroon`].
     ///
-    /// From σ = [`SMOOTHED_DIFFERENCES_MIN_SIGMA`] on, the derivatives are central differences
+    /// From σ = [`SMOOTHED_DIFFERENCES_MIN_SIGMA`] on, the derivatives are five-point differences
     /// of the smoothed image instead ([`Self::smoothed_differences`]).
     pub fn zero_sum(sigma: f32) -> Self {
         if sigma >= SMOOTHED_DIFFERENCES_MIN_SIGMA {
