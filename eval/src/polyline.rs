@@ -9,6 +9,11 @@
 //! - **branch match**: a found branch and a true one are a candidate pair when at least
 //!   [`MIN_MATCH_SHARE`] of each one's length lies within the tolerance of the other; pairs are
 //!   made one-to-one, greedily by the larger smaller-share (ties: lower indices).
+//! - **why a true branch is unmatched** ([`unmatched_causes`]): *missed* when less than
+//!   [`MIN_MATCH_SHARE`] of its length lies within the tolerance of the found polylines taken
+//!   together; else *joined* when one found polyline covers at least that share of it (the found
+//!   one runs on along other branches, or was matched to another); else *split* (found, but in
+//!   pieces none of which covers half of it).
 
 use plantbranch::pipeline::definitions::Point;
 
@@ -123,20 +128,22 @@ pub fn near_length(polylines: &[Vec<Point>], reference: &[Vec<Point>], reach: f6
     (near, total)
 }
 
+/// The share of `a`'s length within `reach` of `b` (0 when `a` has no length).
+fn share_near(a: &Vec<Point>, b: &Vec<Point>, reach: f64) -> f64 {
+    let (near, total) = near_length(std::slice::from_ref(a), std::slice::from_ref(b), reach);
+    if total > 0.0 { near / total } else { 0.0 }
+}
+
 /// One-to-one branch matches `(found index, true index)` (see the module doc).
 pub fn match_polylines(found: &[Vec<Point>], truth: &[Vec<Point>], reach: f64) -> Vec<(usize, usize)> {
-    let share = |a: &Vec<Point>, b: &Vec<Point>| {
-        let (near, total) = near_length(std::slice::from_ref(a), std::slice::from_ref(b), reach);
-        if total > 0.0 { near / total } else { 0.0 }
-    };
     let mut candidates: Vec<(f64, usize, usize)> = Vec::new();
     for (i, f) in found.iter().enumerate() {
         for (j, t) in truth.iter().enumerate() {
-            let s = share(f, t);
+            let s = share_near(f, t, reach);
             if s < MIN_MATCH_SHARE {
                 continue;
             }
-            let s = s.min(share(t, f));
+            let s = s.min(share_near(t, f, reach));
             if s >= MIN_MATCH_SHARE {
                 candidates.push((s, i, j));
             }
@@ -153,6 +160,30 @@ pub fn match_polylines(found: &[Vec<Point>], truth: &[Vec<Point>], reach: f64) -
         }
     }
     pairs
+}
+
+/// Why the true branches that `pairs` ([`match_polylines`] of the same polylines) leaves
+/// unmatched are so, counted `[missed, split, joined]` (see the module doc).
+pub fn unmatched_causes(
+    found: &[Vec<Point>],
+    truth: &[Vec<Point>],
+    reach: f64,
+    pairs: &[(usize, usize)],
+) -> [usize; 3] {
+    let mut causes = [0usize; 3];
+    for (_, t) in truth.iter().enumerate().filter(|(j, _)| !pairs.iter().any(|p| p.1 == *j)) {
+        let (near, total) = near_length(std::slice::from_ref(t), found, reach);
+        let (missed, split, joined) = (0, 1, 2);
+        let cause = if total <= 0.0 || near / total < MIN_MATCH_SHARE {
+            missed
+        } else if found.iter().any(|f| share_near(t, f, reach) >= MIN_MATCH_SHARE) {
+            joined
+        } else {
+            split
+        };
+        causes[cause] += 1;
+    }
+    causes
 }
 
 #[cfg(test)]
@@ -174,6 +205,34 @@ mod tests {
         assert!(match_polylines(&[line(100.0, 400.0, 100.0, 300.0)], &truth, 6.0).is_empty());
         // Far away: nothing.
         assert!(match_polylines(&[line(300.0, 400.0, 300.0, 100.0)], &truth, 6.0).is_empty());
+    }
+
+    #[test]
+    fn an_unmatched_branch_is_missed_split_or_joined() {
+        let truth = vec![
+            line(100.0, 400.0, 100.0, 100.0), // the stem: found in three pieces
+            line(100.0, 300.0, 250.0, 200.0), // a branch: found as part of one path with a third
+            line(250.0, 200.0, 350.0, 100.0),
+            line(300.0, 500.0, 300.0, 450.0), // not found at all
+            line(50.0, 50.0, 150.0, 50.0),    // found whole: matched
+        ];
+        let found = vec![
+            line(100.0, 400.0, 100.0, 300.0),
+            line(100.0, 300.0, 100.0, 200.0),
+            line(100.0, 200.0, 100.0, 100.0),
+            vec![
+                Point::new(100.0, 300.0),
+                Point::new(250.0, 200.0),
+                Point::new(350.0, 100.0),
+                Point::new(600.0, 100.0),
+            ],
+            line(50.0, 50.0, 150.0, 50.0),
+        ];
+        let pairs = match_polylines(&found, &truth, 6.0);
+        assert_eq!(pairs, vec![(4, 4)]);
+        assert_eq!(unmatched_causes(&found, &truth, 6.0, &pairs), [1, 1, 2]);
+        // Nothing found: every true branch is missed.
+        assert_eq!(unmatched_causes(&[], &truth, 6.0, &[]), [5, 0, 0]);
     }
 
     #[test]

@@ -27,7 +27,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::polyline::{match_polylines, near_length};
+use crate::polyline::{match_polylines, near_length, unmatched_causes};
 use crate::scene::TrueBranch;
 use plantbranch::pipeline::branches::Branch;
 use plantbranch::pipeline::definitions::{Point, direction_deg};
@@ -141,6 +141,10 @@ pub struct ImageScore {
     pub precise_length_px: f64,
     /// One-to-one polyline matches.
     pub branches_matched: usize,
+    /// The true branches left unmatched, by cause: `[missed, split, joined]`
+    /// ([`unmatched_causes`]).
+    #[serde(default)]
+    pub branches_unmatched: [usize; 3],
 }
 
 impl ImageScore {
@@ -181,8 +185,17 @@ impl ImageScore {
     ) -> ImageScore {
         let (recalled_length_px, true_length_px) = near_length(scored, found, tolerance_px);
         let (precise_length_px, found_length_px) = near_length(found, woody, tolerance_px);
-        let branches_matched = match_polylines(found, scored, tolerance_px).len();
-        ImageScore { true_length_px, found_length_px, recalled_length_px, precise_length_px, branches_matched, ..self }
+        let pairs = match_polylines(found, scored, tolerance_px);
+        let branches_unmatched = unmatched_causes(found, scored, tolerance_px, &pairs);
+        ImageScore {
+            true_length_px,
+            found_length_px,
+            recalled_length_px,
+            precise_length_px,
+            branches_matched: pairs.len(),
+            branches_unmatched,
+            ..self
+        }
     }
 }
 
@@ -218,6 +231,10 @@ pub struct Summary {
     pub branch_recall: f64,
     /// Polyline-matched branches / found branches (0 when nothing was found).
     pub branch_precision: f64,
+    /// The true branches left unmatched, by cause: `[missed, split, joined]`
+    /// ([`unmatched_causes`]), totals.
+    #[serde(default)]
+    pub branches_unmatched: [usize; 3],
 }
 
 /// Aggregates per-image scores. An empty input gives zeros.
@@ -246,6 +263,7 @@ pub fn summarize(scores: &[ImageScore]) -> Summary {
         length_precision: share(total(&|s| s.precise_length_px), total(&|s| s.found_length_px)),
         branch_recall: ratio(branches_matched, true_total),
         branch_precision: ratio(branches_matched, found_total),
+        branches_unmatched: scores.iter().fold([0; 3], |t, s| std::array::from_fn(|k| t[k] + s.branches_unmatched[k])),
     }
 }
 

@@ -360,14 +360,16 @@ pub fn evaluate_families(specs: &[FamilySpec], options: &[Options], lights: &[f6
 
 /// The header of [`markdown_family_row`]'s table.
 pub const FAMILY_TABLE_HEADER: &str = "| family | options | images | length recall | length precision | branch recall \
-     | branch precision | exact count | % detection | mean abs count error | illumination stability | found / true |\n\
-     |---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+     | branch precision | exact count | % detection | mean abs count error | illumination stability | found / true \
+     | unmatched true: missed / split / joined |\n\
+     |---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
 
 /// One row of the family table.
 pub fn markdown_family_row(family: &str, label: &str, s: &Summary) -> String {
     let stability = s.illumination_stability.map_or_else(|| "n/a".to_string(), |v| format!("{v:.3}"));
     format!(
-        "| {family} | {label} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.1} | {:.2} | {stability} | {} / {} |\n",
+        "| {family} | {label} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.1} | {:.2} | {stability} | {} / {} \
+         | {} / {} / {} |\n",
         s.images,
         s.length_recall,
         s.length_precision,
@@ -378,6 +380,9 @@ pub fn markdown_family_row(family: &str, label: &str, s: &Summary) -> String {
         s.mean_abs_count_error,
         s.found_total,
         s.true_total,
+        s.branches_unmatched[0],
+        s.branches_unmatched[1],
+        s.branches_unmatched[2],
     )
 }
 
