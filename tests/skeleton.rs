@@ -183,6 +183,31 @@ fn auto_ridges_take_the_polarity_of_the_plant() {
     }
 }
 
+/// Two scaffolds meeting in a V whose trunk the photo does not show (a white-painted trunk under a
+/// dark crown, a trunk hidden by a leaf): no junction at the V, one centreline path through it,
+/// but two branches, cut at the corner; the second grows from the first. With the corner rule off
+/// (`max_bend_deg` 180) they are one branch.
+#[test]
+fn two_scaffolds_meeting_in_a_v_are_two_branches() {
+    let mut photo = RgbImage::from_pixel(384, 512, SKY);
+    paint(&mut photo, &[(100.0, 100.0), (150.0, 260.0), (192.0, 400.0)], 5.0, BARK);
+    paint(&mut photo, &[(192.0, 400.0), (240.0, 250.0), (290.0, 110.0)], 5.0, BARK);
+    let options = skeleton_options();
+    let b = analyze(&photo, &options).unwrap().branches;
+    assert_eq!(b.len(), 2, "{b:#?}");
+    assert_eq!((b[1].order, b[1].parent), (Some(1), Some(0)));
+    let near = |p: Point, x: f64, y: f64| p.distance(Point::new(x, y)) <= 15.0;
+    for arm in &b {
+        let (s, e) = (arm.start, arm.end);
+        let at_v = near(s, 192.0, 400.0) || near(e, 192.0, 400.0);
+        let at_tip = [s, e].iter().any(|&p| near(p, 100.0, 100.0) || near(p, 290.0, 110.0));
+        assert!(at_v && at_tip, "each arm from the V to its tip: {arm:#?}");
+    }
+    let mut off = options;
+    off.skeleton.hierarchy.max_bend_deg = 180.0;
+    assert_eq!(analyze(&photo, &off).unwrap().branches.len(), 1);
+}
+
 #[test]
 fn a_wire_on_a_post_is_not_a_plant() {
     let mut photo = RgbImage::from_pixel(384, 512, SKY);

@@ -8,7 +8,8 @@ use plantbranch::pipeline::skeleton::SkeletonOptions;
 
 /// Every tunable: its name and how a value is written into [`SkeletonOptions`].
 type Setter = fn(&mut SkeletonOptions, f64);
-const TUNABLES: [(&str, Setter); 20] = [
+const TUNABLES: [(&str, Setter); 21] = [
+    ("skeleton.hierarchy.max_bend_deg", |s, v| s.hierarchy.max_bend_deg = v),
     ("skeleton.centreline.low_ratio", |s, v| s.centreline.low_ratio = v as f32),
     ("skeleton.graph.spur_widths", |s, v| s.graph.spur_widths = v),
     ("skeleton.graph.spur_min_px", |s, v| s.graph.spur_min_px = v),

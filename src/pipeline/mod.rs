@@ -168,6 +168,7 @@ pub const SKELETON_OPTIONS: SkeletonOptions = SkeletonOptions {
         crossing_widths: 4.0,
         crossing_turn_deg: 35.0,
         max_junction_px: 48.0,
+        max_bend_deg: 100.0,
     },
     evidence: EvidenceOptions {
         straight_share: 0.02,

@@ -31,6 +31,10 @@ pub struct HierarchyOptions {
     /// and what lies beyond it is a piece of its own. On the real roots and the fixtures (every
     /// polarity) junctions are at most 31 px across at 512 px; a 5-px grid's is the whole grid.
     pub max_junction_px: f64,
+    /// A path that turns by more than this (degrees) between the `2 · tangent_px` pixels before a
+    /// point and those after it is two branches meeting there ([`split_at_corners`]): a branch
+    /// bends, it does not fold back on itself; 180 splits none.
+    pub max_bend_deg: f64,
 }
 
 /// Where a branch starts: one edge from a junction, or two edges that cross another branch and
@@ -304,6 +308,70 @@ fn append_path(a: &mut Vec<[u32; 2]>, b: impl IntoIterator<Item = [u32; 2]>) {
     }
 }
 
+/// The index along `pixels` where the path turns by more than `max_bend_deg` between the `k`
+/// pixels before and the `k` after (the sharpest such point), if any, at least `k` from each end.
+fn sharpest_corner(pixels: &[[u32; 2]], k: usize, max_bend_deg: f64) -> Option<usize> {
+    let at = |i: usize| (f64::from(pixels[i][0]), f64::from(pixels[i][1]));
+    let mut best: Option<(f64, usize)> = None;
+    for i in k..pixels.len().saturating_sub(k) {
+        let (a, b, c) = (at(i - k), at(i), at(i + k));
+        let (u, v) = ((b.0 - a.0, b.1 - a.1), (c.0 - b.0, c.1 - b.1));
+        let turn = (u.0 * v.1 - u.1 * v.0).atan2(u.0 * v.0 + u.1 * v.1).abs().to_degrees();
+        if turn > max_bend_deg && best.is_none_or(|(t, _)| turn > t) {
+            best = Some((turn, i));
+        }
+    }
+    best.map(|(_, i)| i)
+}
+
+/// `branches` (parents before children) with every path that folds back on itself
+/// ([`HierarchyOptions::max_bend_deg`]) cut at its sharpest corner, again until none does: the
+/// part beyond the corner becomes a branch of its own, growing from the part before it, right
+/// after it in the list, and the children that leave the path beyond the corner grow from it.
+/// Returned with the index in `branches` each piece comes from.
+/// Two branches that meet at a base the vesselness did not see (a white trunk under dark
+/// scaffolds, a trunk hidden by a leaf) are traced as one path with a V in it.
+pub fn split_at_corners(branches: Vec<TracedBranch>, options: &HierarchyOptions) -> (Vec<TracedBranch>, Vec<usize>) {
+    let k = 2 * options.tangent_px;
+    if options.max_bend_deg >= 180.0 {
+        let origin = (0..branches.len()).collect();
+        return (branches, origin);
+    }
+    let mut origin = Vec::with_capacity(branches.len());
+    let mut out: Vec<TracedBranch> = Vec::with_capacity(branches.len());
+    // Where each input branch went: its pieces in `out`, each with the pixels it holds.
+    let mut pieces_of: Vec<Vec<usize>> = Vec::with_capacity(branches.len());
+    for (index, b) in branches.into_iter().enumerate() {
+        // The parent: the piece of the input parent nearest to where this branch leaves it.
+        let parent = b.parent.map(|q| {
+            let first = b.pixels[0];
+            let distance = |p: &[u32; 2]| first[0].abs_diff(p[0]).max(first[1].abs_diff(p[1]));
+            *pieces_of[q]
+                .iter()
+                .min_by_key(|&&piece| out[piece].pixels.iter().map(distance).min().unwrap_or(u32::MAX))
+                .expect("a branch has a piece")
+        });
+        let order = parent.map_or(0, |p| out[p].order + 1);
+        let mut pieces = Vec::new();
+        let mut rest = b.pixels;
+        let mut piece_parent = parent;
+        let mut piece_order = order;
+        while let Some(i) = sharpest_corner(&rest, k, options.max_bend_deg) {
+            let tail = rest.split_off(i);
+            out.push(TracedBranch { pixels: rest, order: piece_order, parent: piece_parent });
+            pieces.push(out.len() - 1);
+            piece_parent = Some(out.len() - 1);
+            piece_order += 1;
+            rest = tail;
+        }
+        out.push(TracedBranch { pixels: rest, order: piece_order, parent: piece_parent });
+        pieces.push(out.len() - 1);
+        origin.resize(out.len(), index);
+        pieces_of.push(pieces);
+    }
+    (out, origin)
+}
+
 /// The branches of every connected piece of `graph`, parents before children. `width` is the
 /// local width at each pixel of the `stride`-wide analysed image. A piece's base is, among its
 /// tips whose continuation path is at least 60 % as long as the longest, the thickest; a piece
@@ -468,6 +536,7 @@ mod tests {
         crossing_widths: 4.0,
         crossing_turn_deg: 35.0,
         max_junction_px: 48.0,
+        max_bend_deg: 180.0,
     };
 
     #[test]
@@ -490,6 +559,49 @@ mod tests {
         assert_eq!(*b[0].pixels.last().unwrap(), [20, 5], "the stem goes straight through the fork");
         assert_eq!((b[1].order, b[1].parent), (1, Some(0)));
         assert_eq!(*b[1].pixels.last().unwrap(), [40, 10]);
+    }
+
+    /// The 8-connected pixels from `a` to `b`, both included.
+    fn pixel_line(a: [i32; 2], b: [i32; 2]) -> Vec<[u32; 2]> {
+        let n = (b[0] - a[0]).abs().max((b[1] - a[1]).abs());
+        (0..=n)
+            .map(|k| {
+                let t = f64::from(k) / f64::from(n.max(1));
+                let at = |i: usize| (f64::from(a[i]) + t * f64::from(b[i] - a[i])).round() as u32;
+                [at(0), at(1)]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_path_that_folds_back_is_cut_at_its_corner() {
+        let options = HierarchyOptions { max_bend_deg: 100.0, ..OPTIONS };
+        // Two scaffolds meeting at a V (the trunk below them unseen), each arm 60 px, turning by
+        // 143° at the bottom; a twig leaving the second arm; a gently curved branch elsewhere.
+        let mut v = pixel_line([100, 100], [120, 160]);
+        v.extend(pixel_line([120, 160], [140, 100]).into_iter().skip(1));
+        let twig = pixel_line([137, 110], [160, 105]);
+        let mut arc = pixel_line([300, 200], [330, 150]);
+        arc.extend(pixel_line([330, 150], [340, 100]).into_iter().skip(1));
+        let input = vec![
+            TracedBranch { pixels: v.clone(), order: 0, parent: None },
+            TracedBranch { pixels: twig.clone(), order: 1, parent: Some(0) },
+            TracedBranch { pixels: arc.clone(), order: 0, parent: None },
+        ];
+        let (out, origin) = split_at_corners(input.clone(), &options);
+        assert_eq!(origin, vec![0, 0, 1, 2]);
+        assert_eq!(out.len(), 4, "{out:?}");
+        // The V: its first arm, then its second growing from it, cut at the bottom.
+        assert_eq!(out[0].pixels.last(), Some(&[120, 159]));
+        assert_eq!(out[1].pixels[0], [120, 160]);
+        assert_eq!((out[0].order, out[0].parent, out[1].order, out[1].parent), (0, None, 1, Some(0)));
+        assert_eq!([out[0].pixels.clone(), out[1].pixels.clone()].concat(), v);
+        // The twig grows from the second arm now, parents before children.
+        assert_eq!((out[2].pixels.clone(), out[2].order, out[2].parent), (twig, 2, Some(1)));
+        // The arc turns by 22°: one branch.
+        assert_eq!((out[3].pixels.clone(), out[3].parent), (arc, None));
+        // 180° cuts nothing.
+        assert_eq!(split_at_corners(input.clone(), &OPTIONS), (input, vec![0, 1, 2]));
     }
 
     #[test]

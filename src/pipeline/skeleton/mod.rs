@@ -3,8 +3,9 @@
 //!
 //! Steps, one module each: [`centreline`] (hysteresis mask, thinning, local width) → [`graph`]
 //! (tips, junctions and paths; spurs pruned, gaps bridged) → [`hierarchy`] (a base per piece, the
-//! continuation rule at forks, order and parent) → [`simplify`] (polylines) → [`evidence`] (what is
-//! straight and man-made, or too small, is not a branch). [`trace_branches`] runs them in order.
+//! continuation rule at forks, order and parent, paths cut where they fold back) → [`simplify`]
+//! (polylines) → [`evidence`] (what is straight and man-made, or too small, is not a branch; a cut
+//! path is judged whole too). [`trace_branches`] runs them in order.
 
 pub mod centreline;
 pub mod evidence;
@@ -54,6 +55,56 @@ impl SkeletonOptions {
         o.evidence.min_tree_px = px(o.evidence.min_tree_px);
         o.evidence.lone_pole_px = px(o.evidence.lone_pole_px);
         o
+    }
+}
+
+/// The evidence's verdict on traced paths ([`evidence`]), with what it read.
+struct Judged {
+    /// Each path's simplified polyline.
+    polylines: Vec<Vec<Point>>,
+    /// Each path's mean width.
+    mean_width: Vec<f64>,
+    /// Whether a traced path of branch length grows from each path (kept or not: a stem's leaves
+    /// may all go).
+    has_child: Vec<bool>,
+    /// Whether each path is long enough, not man-made and not an edge, and `allowed`.
+    keep: Vec<bool>,
+}
+
+impl Judged {
+    fn new(
+        traced: &[hierarchy::TracedBranch],
+        photo: &RgbImage,
+        width: &[f32],
+        stride: usize,
+        ev: &EvidenceOptions,
+        allowed: impl Fn(usize) -> bool,
+    ) -> Judged {
+        let polylines: Vec<Vec<Point>> = traced
+            .iter()
+            .map(|t| {
+                let points: Vec<Point> =
+                    t.pixels.iter().map(|p| Point::new(f64::from(p[0]), f64::from(p[1]))).collect();
+                simplify::simplify(&simplify::smooth(&points, 2), 1.0)
+            })
+            .collect();
+        let length = |k: usize| graph::path_length(&traced[k].pixels);
+        let mean_width: Vec<f64> = traced.iter().map(|t| hierarchy::mean_width(&t.pixels, width, stride)).collect();
+        let mut has_child = vec![false; traced.len()];
+        for k in (0..traced.len()).filter(|&k| length(k) >= ev.min_branch_px) {
+            if let Some(q) = traced[k].parent {
+                has_child[q] = true;
+            }
+        }
+        let keep = (0..traced.len())
+            .map(|k| {
+                allowed(k)
+                    && length(k) >= ev.min_branch_px.max(ev.min_aspect * mean_width[k])
+                    && !evidence::is_man_made(&polylines[k], photo, mean_width[k], has_child[k], ev)
+                    && !evidence::is_edge(&polylines[k], photo, mean_width[k], ev)
+            })
+            .collect();
+        Judged { polylines, mean_width, has_child, keep }
     }
 }
 
@@ -107,32 +158,19 @@ pub fn trace_branches(
     check()?;
     let traced = hierarchy::assemble_branches(&graph, &width, stride, &options.hierarchy, stop)
         .ok_or(PipelineError::Cancelled)?;
-
     let ev = &options.evidence;
-    let polylines: Vec<Vec<Point>> = traced
-        .iter()
-        .map(|t| {
-            let points: Vec<Point> = t.pixels.iter().map(|p| Point::new(f64::from(p[0]), f64::from(p[1]))).collect();
-            simplify::simplify(&simplify::smooth(&points, 2), 1.0)
-        })
-        .collect();
+    // Cutting a path at a corner changes what it counts as, not whether it is wood: a frame's U or
+    // a rail bent round a corner, judged as a whole, goes with all its pieces.
+    let whole = traced.clone();
+    let (traced, origin) = hierarchy::split_at_corners(traced, &options.hierarchy);
+    let whole_kept = if traced.len() > whole.len() {
+        Judged::new(&whole, photo, &width, stride, ev, |_| true).keep
+    } else {
+        vec![true; whole.len()]
+    };
+    let Judged { polylines, mean_width, has_child, mut keep } =
+        Judged::new(&traced, photo, &width, stride, ev, |k| whole_kept[origin[k]]);
     let length = |k: usize| graph::path_length(&traced[k].pixels);
-    let mean_width: Vec<f64> = traced.iter().map(|t| hierarchy::mean_width(&t.pixels, &width, stride)).collect();
-    // Whether a traced path of branch length grows from each path (kept or not: a stem's leaves
-    // may all go).
-    let mut has_child = vec![false; traced.len()];
-    for k in (0..traced.len()).filter(|&k| length(k) >= ev.min_branch_px) {
-        if let Some(q) = traced[k].parent {
-            has_child[q] = true;
-        }
-    }
-    let mut keep: Vec<bool> = (0..traced.len())
-        .map(|k| {
-            length(k) >= ev.min_branch_px.max(ev.min_aspect * mean_width[k])
-                && !evidence::is_man_made(&polylines[k], photo, mean_width[k], has_child[k], ev)
-                && !evidence::is_edge(&polylines[k], photo, mean_width[k], ev)
-        })
-        .collect();
 
     // The nearest kept ancestor of each branch, and its order among the kept.
     let mut parent: Vec<Option<usize>> = vec![None; traced.len()];
