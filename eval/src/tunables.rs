@@ -9,7 +9,6 @@ use plantbranch::pipeline::skeleton::SkeletonOptions;
 /// Every tunable: its name and how a value is written into [`SkeletonOptions`].
 type Setter = fn(&mut SkeletonOptions, f64);
 const TUNABLES: [(&str, Setter); 21] = [
-    ("skeleton.hierarchy.max_bend_deg", |s, v| s.hierarchy.max_bend_deg = v),
     ("skeleton.centreline.low_ratio", |s, v| s.centreline.low_ratio = v as f32),
     ("skeleton.graph.spur_widths", |s, v| s.graph.spur_widths = v),
     ("skeleton.graph.spur_min_px", |s, v| s.graph.spur_min_px = v),
@@ -21,6 +20,7 @@ const TUNABLES: [(&str, Setter); 21] = [
     ("skeleton.hierarchy.crossing_widths", |s, v| s.hierarchy.crossing_widths = v),
     ("skeleton.hierarchy.crossing_turn_deg", |s, v| s.hierarchy.crossing_turn_deg = v),
     ("skeleton.hierarchy.max_junction_px", |s, v| s.hierarchy.max_junction_px = v),
+    ("skeleton.hierarchy.max_bend_deg", |s, v| s.hierarchy.max_bend_deg = v),
     ("skeleton.evidence.straight_share", |s, v| s.evidence.straight_share = v),
     ("skeleton.evidence.man_made_px", |s, v| s.evidence.man_made_px = v),
     ("skeleton.evidence.min_plant_share", |s, v| s.evidence.min_plant_share = v),
