@@ -124,18 +124,19 @@ impl RunComponents {
         RunComponents { dimensions: mask.dimensions(), runs, row_first, root }
     }
 
+    /// Every run as `(row, run index)`, in raster order.
+    pub fn row_runs(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        self.row_first.windows(2).enumerate().flat_map(|(y, w)| (w[0]..w[1]).map(move |r| (y, r)))
+    }
+
     /// Per pixel of the source mask, its component's root plus one, 0 on the background: labels
     /// like [`label_components`]'s, numbered otherwise.
     pub fn labels(&self) -> Vec<u32> {
         let (w, h) = (self.dimensions.0 as usize, self.dimensions.1 as usize);
         let mut labels = vec![0u32; w * h];
-        if w > 0 {
-            for (y, row) in labels.chunks_exact_mut(w).enumerate() {
-                for r in self.row_first[y]..self.row_first[y + 1] {
-                    let (start, end) = self.runs[r];
-                    row[start as usize..end as usize].fill(self.root[r] + 1);
-                }
-            }
+        for (y, r) in self.row_runs() {
+            let (start, end) = self.runs[r];
+            labels[y * w + start as usize..y * w + end as usize].fill(self.root[r] + 1);
         }
         labels
     }
@@ -146,15 +147,9 @@ impl RunComponents {
         let (width, height) = self.dimensions;
         let (w, h) = (width as usize, height as usize);
         let mut out = vec![0u8; w * h];
-        if w > 0 {
-            for (y, row) in out.chunks_exact_mut(w).enumerate() {
-                for r in self.row_first[y]..self.row_first[y + 1] {
-                    if keep(self.root[r] as usize) {
-                        let (start, end) = self.runs[r];
-                        row[start as usize..end as usize].fill(255);
-                    }
-                }
-            }
+        for (y, r) in self.row_runs().filter(|&(_, r)| keep(self.root[r] as usize)) {
+            let (start, end) = self.runs[r];
+            out[y * w + start as usize..y * w + end as usize].fill(255);
         }
         Mask::from_raw(width, height, out).expect("one value per pixel")
     }
@@ -183,7 +178,7 @@ pub(super) fn push_runs(row: &[u8], runs: &mut Vec<(u32, u32)>) {
 }
 
 /// The root of `i`'s set, halving the path on the way.
-fn find(parent: &mut [u32], mut i: usize) -> usize {
+pub(super) fn find(parent: &mut [u32], mut i: usize) -> usize {
     while parent[i] as usize != i {
         let grand = parent[parent[i] as usize];
         parent[i] = grand;
@@ -193,7 +188,7 @@ fn find(parent: &mut [u32], mut i: usize) -> usize {
 }
 
 /// Joins the sets of `a` and `b` (the smaller root index becomes the root).
-fn union(parent: &mut [u32], a: usize, b: usize) {
+pub(super) fn union(parent: &mut [u32], a: usize, b: usize) {
     let (ra, rb) = (find(parent, a), find(parent, b));
     let (lo, hi) = if ra < rb { (ra, rb) } else { (rb, ra) };
     parent[hi] = lo as u32;

@@ -33,13 +33,11 @@ pub fn hysteresis_mask(vesselness: &GrayF32, level: f32, options: &CentrelineOpt
     // pixel above `level`.
     let pieces = RunComponents::new(&weak, Connectivity::Eight);
     let mut strong = vec![false; pieces.runs.len()];
-    for y in 0..h as usize {
-        for r in pieces.row_first[y]..pieces.row_first[y + 1] {
-            let (start, end) = pieces.runs[r];
-            let row = &v[y * w as usize..];
-            if row[start as usize..end as usize].iter().any(|&v| v > level) {
-                strong[pieces.root[r] as usize] = true;
-            }
+    for (y, r) in pieces.row_runs() {
+        let (start, end) = pieces.runs[r];
+        let row = &v[y * w as usize..];
+        if row[start as usize..end as usize].iter().any(|&v| v > level) {
+            strong[pieces.root[r] as usize] = true;
         }
     }
     pieces.mask(|root| strong[root])

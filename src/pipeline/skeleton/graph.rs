@@ -11,7 +11,7 @@
 
 use std::collections::HashMap;
 
-use crate::pipeline::components::RunComponents;
+use crate::pipeline::components::{RunComponents, find, union};
 use crate::pipeline::definitions::{Connectivity, Mask, Point};
 
 use super::centreline::{RING, nonzero_indices, remove_corners};
@@ -282,13 +282,8 @@ pub fn bridge_gaps(centreline: &Mask, options: &GraphOptions) -> Mask {
     let graph = build_graph(centreline);
     let pieces = RunComponents::new(centreline, Connectivity::Eight);
     let labels = pieces.labels();
+    // The pieces joined so far, by label (labels are roots plus one, 0 unused).
     let mut root: Vec<u32> = (0..=pieces.runs.len() as u32).collect();
-    fn find(root: &mut [u32], mut k: u32) -> u32 {
-        while root[k as usize] != k {
-            k = root[k as usize];
-        }
-        k
-    }
     let (w, h) = (centreline.width() as i64, centreline.height() as i64);
     let mut out = centreline.clone();
     let reach = options.bridge_px.ceil() as i64;
@@ -313,7 +308,7 @@ pub fn bridge_gaps(centreline: &Mask, options: &GraphOptions) -> Mask {
             for y in (ty - reach).max(0)..=(ty + reach).min(h - 1) {
                 for x in (tx - reach).max(0)..=(tx + reach).min(w - 1) {
                     let label = labels[(y * w + x) as usize];
-                    if label == 0 || find(&mut root, label) == find(&mut root, own) {
+                    if label == 0 || find(&mut root, label as usize) == find(&mut root, own as usize) {
                         continue;
                     }
                     let (vx, vy) = ((x - tx) as f64, (y - ty) as f64);
@@ -328,8 +323,7 @@ pub fn bridge_gaps(centreline: &Mask, options: &GraphOptions) -> Mask {
             }
             if let Some((_, x, y)) = best {
                 draw_line(&mut out, (tx, ty), (x, y));
-                let (a, b) = (find(&mut root, own), find(&mut root, labels[(y * w + x) as usize]));
-                root[a as usize] = b;
+                union(&mut root, own as usize, labels[(y * w + x) as usize] as usize);
             }
         }
     }
