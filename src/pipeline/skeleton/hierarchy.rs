@@ -328,20 +328,24 @@ fn sharpest_corner(pixels: &[[u32; 2]], k: usize, max_bend_deg: f64) -> Option<u
 /// ([`HierarchyOptions::max_bend_deg`]) cut at its sharpest corner, again until none does: the
 /// part beyond the corner becomes a branch of its own, growing from the part before it, right
 /// after it in the list, and the children that leave the path beyond the corner grow from it.
-/// Returned with the index in `branches` each piece comes from.
+/// Returned with the index in `branches` each piece comes from; `None` when no path folds back.
 /// Two branches that meet at a base the vesselness did not see (a white trunk under dark
 /// scaffolds, a trunk hidden by a leaf) are traced as one path with a V in it.
-pub fn split_at_corners(branches: Vec<TracedBranch>, options: &HierarchyOptions) -> (Vec<TracedBranch>, Vec<usize>) {
+pub fn split_at_corners(
+    branches: &[TracedBranch],
+    options: &HierarchyOptions,
+) -> Option<(Vec<TracedBranch>, Vec<usize>)> {
     let k = 2 * options.tangent_px;
-    if options.max_bend_deg >= 180.0 {
-        let origin = (0..branches.len()).collect();
-        return (branches, origin);
+    if options.max_bend_deg >= 180.0
+        || !branches.iter().any(|b| sharpest_corner(&b.pixels, k, options.max_bend_deg).is_some())
+    {
+        return None;
     }
     let mut origin = Vec::with_capacity(branches.len());
     let mut out: Vec<TracedBranch> = Vec::with_capacity(branches.len());
     // Where each input branch went: its pieces in `out`, each with the pixels it holds.
     let mut pieces_of: Vec<Vec<usize>> = Vec::with_capacity(branches.len());
-    for (index, b) in branches.into_iter().enumerate() {
+    for (index, b) in branches.iter().enumerate() {
         // The parent: the piece of the input parent nearest to where this branch leaves it.
         let parent = b.parent.map(|q| {
             let first = b.pixels[0];
@@ -353,7 +357,7 @@ pub fn split_at_corners(branches: Vec<TracedBranch>, options: &HierarchyOptions)
         });
         let order = parent.map_or(0, |p| out[p].order + 1);
         let mut pieces = Vec::new();
-        let mut rest = b.pixels;
+        let mut rest = b.pixels.clone();
         let mut piece_parent = parent;
         let mut piece_order = order;
         while let Some(i) = sharpest_corner(&rest, k, options.max_bend_deg) {
@@ -369,7 +373,7 @@ pub fn split_at_corners(branches: Vec<TracedBranch>, options: &HierarchyOptions)
         origin.resize(out.len(), index);
         pieces_of.push(pieces);
     }
-    (out, origin)
+    Some((out, origin))
 }
 
 /// The branches of every connected piece of `graph`, parents before children. `width` is the
@@ -588,7 +592,7 @@ mod tests {
             TracedBranch { pixels: twig.clone(), order: 1, parent: Some(0) },
             TracedBranch { pixels: arc.clone(), order: 0, parent: None },
         ];
-        let (out, origin) = split_at_corners(input.clone(), &options);
+        let (out, origin) = split_at_corners(&input, &options).expect("the V folds back");
         assert_eq!(origin, vec![0, 0, 1, 2]);
         assert_eq!(out.len(), 4, "{out:?}");
         // The V: its first arm, then its second growing from it, cut at the bottom.
@@ -601,7 +605,9 @@ mod tests {
         // The arc turns by 22°: one branch.
         assert_eq!((out[3].pixels.clone(), out[3].parent), (arc, None));
         // 180° cuts nothing.
-        assert_eq!(split_at_corners(input.clone(), &OPTIONS), (input, vec![0, 1, 2]));
+        assert_eq!(split_at_corners(&input, &OPTIONS), None);
+        // Nor does a list of paths none of which folds back.
+        assert_eq!(split_at_corners(&input[2..], &options), None);
     }
 
     #[test]

@@ -161,15 +161,15 @@ pub fn trace_branches(
     let ev = &options.evidence;
     // Cutting a path at a corner changes what it counts as, not whether it is wood: a frame's U or
     // a rail bent round a corner, judged as a whole, goes with all its pieces.
-    let whole = traced.clone();
-    let (traced, origin) = hierarchy::split_at_corners(traced, &options.hierarchy);
-    let whole_kept = if traced.len() > whole.len() {
-        Judged::new(&whole, photo, &width, stride, ev, |_| true).keep
-    } else {
-        vec![true; whole.len()]
+    let (traced, whole_kept) = match hierarchy::split_at_corners(&traced, &options.hierarchy) {
+        None => (traced, None),
+        Some((pieces, origin)) => {
+            let whole = Judged::new(&traced, photo, &width, stride, ev, |_| true).keep;
+            (pieces, Some(origin.into_iter().map(|o| whole[o]).collect::<Vec<bool>>()))
+        }
     };
     let Judged { polylines, mean_width, has_child, mut keep } =
-        Judged::new(&traced, photo, &width, stride, ev, |k| whole_kept[origin[k]]);
+        Judged::new(&traced, photo, &width, stride, ev, |k| whole_kept.as_ref().is_none_or(|w| w[k]));
     let length = |k: usize| graph::path_length(&traced[k].pixels);
 
     // The nearest kept ancestor of each branch, and its order among the kept.
