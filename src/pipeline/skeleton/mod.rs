@@ -108,6 +108,56 @@ impl Judged {
     }
 }
 
+/// The branches that stay of `traced` (parents before children), given the evidence's verdict
+/// `keep` on each and whether a traced path of branch length grows from each (`has_child`): with
+/// each kept branch's nearest kept ancestor and its order among the kept. Trees of kept branches
+/// shorter than `min_tree_px` in all go (clutter), and so does a path standing alone that
+/// `is_lone_pole` says is a pole: no kept parent, and nothing of branch length growing from it,
+/// directly or through paths that were dropped. A kept branch's parent is always kept.
+fn kept_hierarchy(
+    traced: &[hierarchy::TracedBranch],
+    mut keep: Vec<bool>,
+    has_child: &[bool],
+    min_tree_px: f64,
+    is_lone_pole: impl Fn(usize) -> bool,
+) -> (Vec<bool>, Vec<Option<usize>>, Vec<u32>) {
+    let length = |k: usize| graph::path_length(&traced[k].pixels);
+    let mut parent: Vec<Option<usize>> = vec![None; traced.len()];
+    let mut order = vec![0u32; traced.len()];
+    let mut root: Vec<usize> = (0..traced.len()).collect();
+    for k in 0..traced.len() {
+        let mut p = traced[k].parent;
+        while let Some(q) = p {
+            if keep[q] {
+                break;
+            }
+            p = traced[q].parent;
+        }
+        parent[k] = p;
+        order[k] = p.map_or(0, |q| order[q] + 1);
+        root[k] = p.map_or(k, |q| root[q]);
+    }
+    let mut tree_length: HashMap<usize, f64> = HashMap::new();
+    for k in (0..traced.len()).filter(|&k| keep[k]) {
+        *tree_length.entry(root[k]).or_default() += length(k);
+    }
+    for k in 0..traced.len() {
+        keep[k] = keep[k] && tree_length[&root[k]] >= min_tree_px;
+    }
+    let mut kept_below = vec![false; traced.len()];
+    for k in (0..traced.len()).filter(|&k| keep[k]) {
+        if let Some(q) = parent[k] {
+            kept_below[q] = true;
+        }
+    }
+    for k in 0..traced.len() {
+        if keep[k] && parent[k].is_none() && !has_child[k] && !kept_below[k] && is_lone_pole(k) {
+            keep[k] = false;
+        }
+    }
+    (keep, parent, order)
+}
+
 /// Counts over the traced structure (DESIGN.md §4a `structure`, less what the branches give).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct StructureCounts {
@@ -168,40 +218,12 @@ pub fn trace_branches(
             (pieces, Some(origin.into_iter().map(|o| whole[o]).collect::<Vec<bool>>()))
         }
     };
-    let Judged { polylines, mean_width, has_child, mut keep } =
+    let Judged { polylines, mean_width, has_child, keep } =
         Judged::new(&traced, photo, &width, stride, ev, |k| whole_kept.as_ref().is_none_or(|w| w[k]));
     let length = |k: usize| graph::path_length(&traced[k].pixels);
 
-    // The nearest kept ancestor of each branch, and its order among the kept.
-    let mut parent: Vec<Option<usize>> = vec![None; traced.len()];
-    let mut order = vec![0u32; traced.len()];
-    let mut root: Vec<usize> = (0..traced.len()).collect();
-    for k in 0..traced.len() {
-        let mut p = traced[k].parent;
-        while let Some(q) = p {
-            if keep[q] {
-                break;
-            }
-            p = traced[q].parent;
-        }
-        parent[k] = p;
-        order[k] = p.map_or(0, |q| order[q] + 1);
-        root[k] = p.map_or(k, |q| root[q]);
-    }
-    // Trees of kept branches with little centreline in all are clutter.
-    let mut tree_length: HashMap<usize, f64> = HashMap::new();
-    for k in (0..traced.len()).filter(|&k| keep[k]) {
-        *tree_length.entry(root[k]).or_default() += length(k);
-    }
-    for k in 0..traced.len() {
-        keep[k] = keep[k] && tree_length[&root[k]] >= ev.min_tree_px;
-    }
-    // A kept path standing alone: no kept parent, and nothing of branch length growing from it.
-    for k in 0..traced.len() {
-        if keep[k] && parent[k].is_none() && !has_child[k] && evidence::is_lone_pole(&polylines[k], photo, ev) {
-            keep[k] = false;
-        }
-    }
+    let (keep, parent, order) =
+        kept_hierarchy(&traced, keep, &has_child, ev.min_tree_px, |k| evidence::is_lone_pole(&polylines[k], photo, ev));
     let mut kept: Vec<usize> = (0..traced.len()).filter(|&k| keep[k]).collect();
     kept.sort_by(|&a, &b| order[a].cmp(&order[b]).then(length(b).total_cmp(&length(a))).then(a.cmp(&b)));
     let position: HashMap<usize, usize> = kept.iter().enumerate().map(|(i, &k)| (k, i)).collect();
@@ -242,4 +264,36 @@ pub fn trace_branches(
     }
     let counts = StructureCounts { tips: tips.len(), junctions: junctions.len() };
     Ok(Traced { branches, counts, centreline: bridged, graph })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hierarchy::TracedBranch;
+
+    /// A vertical run of pixels at `x` from `y0` down to `y1`.
+    fn run(x: u32, y0: u32, y1: u32, order: u32, parent: Option<usize>) -> TracedBranch {
+        TracedBranch { pixels: (y0..=y1).map(|y| [x, y]).collect(), order, parent }
+    }
+
+    #[test]
+    fn a_pole_keeps_its_kept_grandchild_and_the_grandchild_keeps_its_parent() {
+        // A straight stem; a 4-px stub from it that the evidence dropped; a 60-px branch beyond the
+        // stub. The stem has no child of branch length, but a kept branch grows from it through
+        // the stub: it is not a lone pole, and the branch's parent is the stem.
+        let traced = [run(10, 0, 120, 0, None), run(11, 60, 64, 1, Some(0)), run(12, 64, 124, 2, Some(1))];
+        let has_child = [false, true, false];
+        let (keep, parent, order) = kept_hierarchy(&traced, vec![true, false, true], &has_child, 20.0, |_| true);
+        assert_eq!(keep, [true, false, true]);
+        assert_eq!(parent[2], Some(0));
+        assert_eq!(order[2], 1);
+        for k in (0..traced.len()).filter(|&k| keep[k]) {
+            assert!(parent[k].is_none_or(|q| keep[q]), "branch {k}'s parent is kept");
+        }
+        // Nothing kept below it: the pole goes.
+        let (keep, _, _) = kept_hierarchy(&traced, vec![true, false, false], &has_child, 20.0, |_| true);
+        assert_eq!(keep, [false, false, false]);
+        let (keep, _, _) = kept_hierarchy(&traced, vec![true, false, false], &has_child, 20.0, |_| false);
+        assert_eq!(keep, [true, false, false], "not a pole: it stays");
+    }
 }
