@@ -8,7 +8,7 @@ use plantbranch::pipeline::skeleton::SkeletonOptions;
 
 /// Every tunable: its name and how a value is written into [`SkeletonOptions`].
 type Setter = fn(&mut SkeletonOptions, f64);
-const TUNABLES: [(&str, Setter); 21] = [
+const TUNABLES: [(&str, Setter); 23] = [
     ("skeleton.centreline.low_ratio", |s, v| s.centreline.low_ratio = v as f32),
     ("skeleton.graph.spur_widths", |s, v| s.graph.spur_widths = v),
     ("skeleton.graph.spur_min_px", |s, v| s.graph.spur_min_px = v),
@@ -17,6 +17,8 @@ const TUNABLES: [(&str, Setter); 21] = [
     ("skeleton.hierarchy.max_turn_deg", |s, v| s.hierarchy.max_turn_deg = v),
     ("skeleton.hierarchy.width_weight_deg", |s, v| s.hierarchy.width_weight_deg = v),
     ("skeleton.hierarchy.tangent_px", |s, v| s.hierarchy.tangent_px = v as usize),
+    ("skeleton.hierarchy.direction_px", |s, v| s.hierarchy.direction_px = v as usize),
+    ("skeleton.hierarchy.direction_skip_widths", |s, v| s.hierarchy.direction_skip_widths = v),
     ("skeleton.hierarchy.crossing_widths", |s, v| s.hierarchy.crossing_widths = v),
     ("skeleton.hierarchy.crossing_turn_deg", |s, v| s.hierarchy.crossing_turn_deg = v),
     ("skeleton.hierarchy.max_junction_px", |s, v| s.hierarchy.max_junction_px = v),

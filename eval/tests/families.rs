@@ -34,14 +34,16 @@ const fn floors(length_recall: f64, length_precision: f64, branch_recall: f64, m
 
 /// `model=skeleton`, `default` preset, per family in [`Family::ALL`] order (measured with the stem-stretch exemption of the colour rule, after 7ea2d02).
 const SKELETON_FLOORS: [Floors; 5] = [
-    // potted: measured 0.771 / 0.889 / 0.750 / 0.17 since a path that branches grow from is
-    // not judged by the colour of one straight stretch (a thin stem's stretch was taken for a
-    // rail: 0.569 / 0.877 / 0.625 / 0.67 at 7ea2d02, 0.662 / 0.815 / 0.625 / 1.17 before it)
-    floors(0.71, 0.82, 0.69, 1.2),
+    // potted: measured 0.897 / 0.806 / 0.958 / 2.67 since directions at junctions are measured
+    // beyond the fork and upright inner stems with branches are not judged by colour (0.771 /
+    // 0.889 / 0.750 / 0.17 before: on scene 0 the stem is found whole now, but the piece's base
+    // is a leaf's tip and two pieces of the pot's rim stay, 10 found for 6; on the reporting
+    // seed's 12 scenes potted |count error| 1.97 → 2.03, on the tuning seeds 2.42 → 1.92 / 1.83)
+    floors(0.84, 0.75, 0.90, 4.2),
     floors(0.79, 0.95, 0.57, 6.8), // orchard-sky: 0.845 / 1.000 / 0.623 / 4.83
     floors(0.47, 0.58, 0.31, 6.0), // orchard-row: 0.529 / 0.622 / 0.374 / 4.50
     floors(0.50, 0.72, 0.33, 5.8), // vine: 0.550 / 0.766 / 0.352 / 3.67
-    floors(0.89, 0.88, 0.57, 2.8), // shrub: 0.923 / 0.935 / 0.629 / 1.67
+    floors(0.82, 0.88, 0.57, 2.8), // shrub: 0.876 / 0.953 / 0.695 / 2.00 (0.898 / 0.935 / 0.629 / 1.50 before)
 ];
 // Before the step-edge rule of the skeleton's evidence (1aee7ee) they were measured at
 // potted 0.753 / 0.527 / 0.750 / 9.83, orchard-sky 0.863 / 0.855 / 0.642 / 1.33, orchard-row

@@ -165,6 +165,8 @@ pub const SKELETON_OPTIONS: SkeletonOptions = SkeletonOptions {
         max_turn_deg: 60.0,
         width_weight_deg: 30.0,
         tangent_px: 6,
+        direction_px: 12,
+        direction_skip_widths: 2.0,
         crossing_widths: 4.0,
         crossing_turn_deg: 35.0,
         max_junction_px: 48.0,

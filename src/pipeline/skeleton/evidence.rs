@@ -8,7 +8,13 @@
 //! is long and not plant-coloured (a grey pole, a white frame; bark and stems are green to brown,
 //! [`crate::pipeline::colour`]), and so is a path with one long straight stretch that is not (a
 //! rail bending into the floor) unless branches grow from it (a thin stem is as grey as the wall
-//! behind it: JPEG's halved chroma mixes them). Pieces with little centreline in all are clutter.
+//! behind it: JPEG's halved chroma mixes them). For the same reason a straight path that branches
+//! grow from is not judged by colour when it stands upright (its chord nearer vertical than
+//! horizontal) and has no end at the photo's border: a pole or a frame enters from the border, a
+//! rail or a shelf lies across. On the scene families' tuning seeds that kept the straight grey
+//! stems of potted plants (all length recall +0.017 / +0.018, precision unchanged); without the
+//! upright condition it kept a plant holder's bar on the `setaria` fixture. Pieces with little
+//! centreline in all are clutter.
 //! A path shorter than a few of its own widths (`min_aspect`) is the midline of a blob, not a
 //! branch: a leaf blade with its petiole, a knot, a clump of foliage.
 //!
@@ -81,7 +87,8 @@ fn is_straight(points: &[Point], share: f64) -> bool {
 /// Whether `points` (a branch's centreline `width_px` wide, pixels of `photo`, the analysed image)
 /// is a straight man-made line rather than a branch, by the rules of the module doc;
 /// `has_branches`: whether a traced path of branch length grows from it (such a path is not
-/// judged by the colour of one straight stretch).
+/// judged by the colour of one straight stretch, nor by its colour at all when it stands upright
+/// inside the photo).
 pub fn is_man_made(
     points: &[Point],
     photo: &RgbImage,
@@ -124,7 +131,11 @@ pub fn is_man_made(
     if first.iter().any(|&f| f) && last.iter().any(|&l| l) && first != last {
         return true;
     }
-    if length < options.man_made_px {
+    // A pole or a frame enters from the border, a rail or a shelf lies across; a thin upright stem
+    // inside the photo that branches grow from is as grey as the wall behind it.
+    let (a, b) = (points[0], points[points.len() - 1]);
+    let upright = (b.y - a.y).abs() >= (b.x - a.x).abs();
+    if length < options.man_made_px || (has_branches && upright && !touches_border) {
         return false;
     }
     not_plant(&samples)
@@ -283,7 +294,14 @@ mod tests {
         // The same shape with branches growing from it is a stem whose straight stretch is thin
         // enough to take its background's colour; straight over its whole length it would not be.
         assert!(!is_man_made(&rail, &grey, 3.0, true, &OPTIONS), "a bent stem that branches grow from");
-        assert!(is_man_made(&pole, &grey, 3.0, true, &OPTIONS), "a straight grey pole, branches or not");
+        let from_the_ground = [Point::new(100.0, 20.0), Point::new(101.0, 159.0)];
+        assert!(is_man_made(&from_the_ground, &grey, 3.0, true, &OPTIONS), "a straight grey pole, branches or not");
+        assert!(
+            !is_man_made(&pole, &grey, 3.0, true, &OPTIONS),
+            "an upright grey stem inside the photo, with branches"
+        );
+        let shelf = [Point::new(40.0, 80.0), Point::new(170.0, 81.0)];
+        assert!(is_man_made(&shelf, &grey, 3.0, true, &OPTIONS), "a grey shelf inside the photo, branches or not");
         let short = [Point::new(100.0, 20.0), Point::new(100.0, 80.0)];
         assert!(!is_man_made(&short, &grey, 3.0, false, &OPTIONS));
         let frame =

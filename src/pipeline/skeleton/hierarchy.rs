@@ -17,8 +17,17 @@ pub struct HierarchyOptions {
     pub max_turn_deg: f64,
     /// Degrees of turn one unit of `|ln(width ratio)|` counts as, when choosing the continuation.
     pub width_weight_deg: f64,
-    /// Pixels over which a path's direction at its ends is measured.
+    /// Pixels over which a path's direction at its ends is measured where it is not asked at a
+    /// junction (crossings' reach, corners, the base's width).
     pub tangent_px: usize,
+    /// Pixels over which the direction of a path (arriving) and of an edge (leaving) is measured
+    /// at a junction, to choose the continuation and pair crossings …
+    pub direction_px: usize,
+    /// … starting this many of its widths from the junction (at most a third of its length): a
+    /// thinned centreline bends towards a fork over about its width. On the scene families'
+    /// tuning seeds and the real roots' `train/`, 2 widths over 12 px halved the stems cut at
+    /// a fork into two branches of the potted plants (0 widths over 6 px before).
+    pub direction_skip_widths: f64,
     /// Two side edges met along a branch within this many of its widths of each other (at least
     /// `tangent_px`), on opposite sides of it, of similar width and turning by at most
     /// [`crossing_turn_deg`](Self::crossing_turn_deg) from one to the other, are one branch that
@@ -165,9 +174,21 @@ impl Walker<'_> {
     fn head(&self, e: usize, from_side: bool) -> ((f64, f64), f64) {
         let p = &self.graph.edges[e].pixels;
         let n = p.len().min(self.options.tangent_px + 1);
-        let (first, last, run) =
-            if from_side { (p[0], p[n - 1], &p[..n]) } else { (p[p.len() - 1], p[p.len() - n], &p[p.len() - n..]) };
-        (direction(first, last), mean_width(run, self.width, self.stride))
+        let run = if from_side { &p[..n] } else { &p[p.len() - n..] };
+        let w = mean_width(run, self.width, self.stride);
+        let (a, b) = self.direction_span(p.len(), w);
+        let at = |i: usize| if from_side { p[i] } else { p[p.len() - 1 - i] };
+        (direction(at(a), at(b)), w)
+    }
+
+    /// The span (indices from the junction's end) of a path of `len` pixels and width `w` over
+    /// which its direction at a junction is measured: [`HierarchyOptions::direction_px`] pixels,
+    /// [`HierarchyOptions::direction_skip_widths`] widths out; a path too short for both is
+    /// measured whole.
+    fn direction_span(&self, len: usize, w: f64) -> (usize, usize) {
+        let o = self.options;
+        let skip = (o.direction_skip_widths * w).round() as usize;
+        if skip + o.direction_px >= len { (0, len - 1) } else { (skip, skip + o.direction_px) }
     }
 
     fn far_node(&self, e: usize, from_side: bool) -> usize {
@@ -199,8 +220,9 @@ impl Walker<'_> {
                 break;
             }
             let tail = &path[path.len().saturating_sub(k + 1)..];
-            let heading = direction(tail[0], tail[tail.len() - 1]);
             let here = mean_width(tail, self.width, self.stride);
+            let (near, far) = self.direction_span(path.len(), here);
+            let heading = direction(path[path.len() - 1 - far], path[path.len() - 1 - near]);
             let mut best: Option<(f64, usize, bool)> = None;
             for &(c, c_side) in &self.at[node] {
                 if used.is_used(c) {
@@ -537,6 +559,8 @@ mod tests {
         max_turn_deg: 60.0,
         width_weight_deg: 30.0,
         tangent_px: 6,
+        direction_px: 12,
+        direction_skip_widths: 2.0,
         crossing_widths: 4.0,
         crossing_turn_deg: 35.0,
         max_junction_px: 48.0,
@@ -563,6 +587,30 @@ mod tests {
         assert_eq!(*b[0].pixels.last().unwrap(), [20, 5], "the stem goes straight through the fork");
         assert_eq!((b[1].order, b[1].parent), (1, Some(0)));
         assert_eq!(*b[1].pixels.last().unwrap(), [40, 10]);
+    }
+
+    #[test]
+    fn the_stem_goes_on_where_its_centreline_bends_into_the_fork() {
+        // A stem 3 px wide (6 px at the bottom) up to a fork at (40, 60); beyond it the thinned
+        // centreline first bends 5 px up and to the left into the fork, then goes straight up
+        // (x = 35); a side branch leaves the fork at 35° from the vertical.
+        let mut m = Mask::new(80, 110);
+        let mut put = |line: Vec<[u32; 2]>| line.into_iter().for_each(|p| m.put_pixel(p[0], p[1], image::Luma([255])));
+        put(pixel_line([40, 100], [40, 60]));
+        put(pixel_line([40, 60], [35, 55]));
+        put(pixel_line([35, 55], [35, 10]));
+        put(pixel_line([40, 60], [63, 27]));
+        let width: Vec<f32> = (0..80 * 110).map(|i| if i / 80 > 80 { 6.0 } else { 3.0 }).collect();
+        let g = build_graph(&m);
+        let b = assemble_branches(&g, &width, 80, &OPTIONS, &|| false).unwrap();
+        assert_eq!(b.len(), 2, "{b:?}");
+        assert_eq!(b[0].pixels[0], [40, 100]);
+        assert_eq!(*b[0].pixels.last().unwrap(), [35, 10], "the stem goes on up");
+        assert_eq!((b[1].parent, *b[1].pixels.last().unwrap()), (Some(0), [63, 27]));
+        // Measured over the first 6 px from the fork, the bend turns by 40°, the side branch by 35°.
+        let near = HierarchyOptions { direction_px: 6, direction_skip_widths: 0.0, ..OPTIONS };
+        let b = assemble_branches(&g, &width, 80, &near, &|| false).unwrap();
+        assert_eq!(*b[0].pixels.last().unwrap(), [63, 27], "the stem taken into the side branch");
     }
 
     /// The 8-connected pixels from `a` to `b`, both included.

@@ -49,6 +49,7 @@ impl SkeletonOptions {
         o.graph.bridge_px = px(o.graph.bridge_px);
         o.hierarchy.max_junction_px = px(o.hierarchy.max_junction_px);
         o.hierarchy.tangent_px = (o.hierarchy.tangent_px as f64 * factor).round().max(3.0) as usize;
+        o.hierarchy.direction_px = (o.hierarchy.direction_px as f64 * factor).round().max(3.0) as usize;
         o.evidence.man_made_px = px(o.evidence.man_made_px);
         o.evidence.border_px = px(o.evidence.border_px);
         o.evidence.min_branch_px = px(o.evidence.min_branch_px);
