@@ -23,10 +23,11 @@ pub struct HierarchyOptions {
     /// Pixels over which the direction of a path (arriving) and of an edge (leaving) is measured
     /// at a junction, to choose the continuation and pair crossings …
     pub direction_px: usize,
-    /// … starting this many of its widths from the junction (at most a third of its length): a
-    /// thinned centreline bends towards a fork over about its width. On the scene families'
-    /// tuning seeds and the real roots' `train/`, 2 widths over 12 px halved the stems cut at
-    /// a fork into two branches of the potted plants (0 widths over 6 px before).
+    /// … starting this many of its widths from the junction (a path too short for both is
+    /// measured whole): a thinned centreline bends towards a fork over about its width. Chosen
+    /// on the scene families' tuning seeds and the real roots' `train/`; on tuning seed 1's
+    /// potted plants, found branches lying on a true branch another already matched (mostly a
+    /// stem cut at a fork) went from 43 to 28 with 2 widths over 12 px (0 over 6 px before).
     pub direction_skip_widths: f64,
     /// Two side edges met along a branch within this many of its widths of each other (at least
     /// `tangent_px`), on opposite sides of it, of similar width and turning by at most
