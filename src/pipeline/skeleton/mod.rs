@@ -48,8 +48,9 @@ impl SkeletonOptions {
         o.graph.spur_min_px = px(o.graph.spur_min_px);
         o.graph.bridge_px = px(o.graph.bridge_px);
         o.hierarchy.max_junction_px = px(o.hierarchy.max_junction_px);
-        o.hierarchy.tangent_px = (o.hierarchy.tangent_px as f64 * factor).round().max(3.0) as usize;
-        o.hierarchy.direction_px = (o.hierarchy.direction_px as f64 * factor).round().max(3.0) as usize;
+        let pixels = |v: usize| (v as f64 * factor).round().max(3.0) as usize;
+        o.hierarchy.tangent_px = pixels(o.hierarchy.tangent_px);
+        o.hierarchy.direction_px = pixels(o.hierarchy.direction_px);
         o.evidence.man_made_px = px(o.evidence.man_made_px);
         o.evidence.border_px = px(o.evidence.border_px);
         o.evidence.min_branch_px = px(o.evidence.min_branch_px);
@@ -63,6 +64,8 @@ impl SkeletonOptions {
 struct Judged {
     /// Each path's simplified polyline.
     polylines: Vec<Vec<Point>>,
+    /// Each path's length along its pixels.
+    length: Vec<f64>,
     /// Each path's mean width.
     mean_width: Vec<f64>,
     /// Whether a traced path of branch length grows from each path (kept or not: a stem's leaves
@@ -89,10 +92,10 @@ impl Judged {
                 simplify::simplify(&simplify::smooth(&points, 2), 1.0)
             })
             .collect();
-        let length = |k: usize| graph::path_length(&traced[k].pixels);
+        let length: Vec<f64> = traced.iter().map(|t| graph::path_length(&t.pixels)).collect();
         let mean_width: Vec<f64> = traced.iter().map(|t| hierarchy::mean_width(&t.pixels, width, stride)).collect();
         let mut has_child = vec![false; traced.len()];
-        for k in (0..traced.len()).filter(|&k| length(k) >= ev.min_branch_px) {
+        for k in (0..traced.len()).filter(|&k| length[k] >= ev.min_branch_px) {
             if let Some(q) = traced[k].parent {
                 has_child[q] = true;
             }
@@ -100,29 +103,29 @@ impl Judged {
         let keep = (0..traced.len())
             .map(|k| {
                 allowed(k)
-                    && length(k) >= ev.min_branch_px.max(ev.min_aspect * mean_width[k])
+                    && length[k] >= ev.min_branch_px.max(ev.min_aspect * mean_width[k])
                     && !evidence::is_man_made(&polylines[k], photo, mean_width[k], has_child[k], ev)
                     && !evidence::is_edge(&polylines[k], photo, mean_width[k], ev)
             })
             .collect();
-        Judged { polylines, mean_width, has_child, keep }
+        Judged { polylines, length, mean_width, has_child, keep }
     }
 }
 
-/// The branches that stay of `traced` (parents before children), given the evidence's verdict
-/// `keep` on each and whether a traced path of branch length grows from each (`has_child`): with
+/// The branches that stay of `traced` (parents before children, `length` along each), given the
+/// evidence's verdict `keep` on each and whether a traced path of branch length grows from each (`has_child`): with
 /// each kept branch's nearest kept ancestor and its order among the kept. Trees of kept branches
 /// shorter than `min_tree_px` in all go (clutter), and so does a path standing alone that
 /// `is_lone_pole` says is a pole: no kept parent, and nothing of branch length growing from it,
 /// directly or through paths that were dropped. A kept branch's parent is always kept.
 fn kept_hierarchy(
     traced: &[hierarchy::TracedBranch],
+    length: &[f64],
     mut keep: Vec<bool>,
     has_child: &[bool],
     min_tree_px: f64,
     is_lone_pole: impl Fn(usize) -> bool,
 ) -> (Vec<bool>, Vec<Option<usize>>, Vec<u32>) {
-    let length = |k: usize| graph::path_length(&traced[k].pixels);
     let mut parent: Vec<Option<usize>> = vec![None; traced.len()];
     let mut order = vec![0u32; traced.len()];
     let mut root: Vec<usize> = (0..traced.len()).collect();
@@ -140,7 +143,7 @@ fn kept_hierarchy(
     }
     let mut tree_length: HashMap<usize, f64> = HashMap::new();
     for k in (0..traced.len()).filter(|&k| keep[k]) {
-        *tree_length.entry(root[k]).or_default() += length(k);
+        *tree_length.entry(root[k]).or_default() += length[k];
     }
     for k in 0..traced.len() {
         keep[k] = keep[k] && tree_length[&root[k]] >= min_tree_px;
@@ -219,14 +222,14 @@ pub fn trace_branches(
             (pieces, Some(origin.into_iter().map(|o| whole[o]).collect::<Vec<bool>>()))
         }
     };
-    let Judged { polylines, mean_width, has_child, keep } =
+    let Judged { polylines, length, mean_width, has_child, keep } =
         Judged::new(&traced, photo, &width, stride, ev, |k| whole_kept.as_ref().is_none_or(|w| w[k]));
-    let length = |k: usize| graph::path_length(&traced[k].pixels);
 
-    let (keep, parent, order) =
-        kept_hierarchy(&traced, keep, &has_child, ev.min_tree_px, |k| evidence::is_lone_pole(&polylines[k], photo, ev));
+    let (keep, parent, order) = kept_hierarchy(&traced, &length, keep, &has_child, ev.min_tree_px, |k| {
+        evidence::is_lone_pole(&polylines[k], photo, ev)
+    });
     let mut kept: Vec<usize> = (0..traced.len()).filter(|&k| keep[k]).collect();
-    kept.sort_by(|&a, &b| order[a].cmp(&order[b]).then(length(b).total_cmp(&length(a))).then(a.cmp(&b)));
+    kept.sort_by(|&a, &b| order[a].cmp(&order[b]).then(length[b].total_cmp(&length[a])).then(a.cmp(&b)));
     let position: HashMap<usize, usize> = kept.iter().enumerate().map(|(i, &k)| (k, i)).collect();
     let branches = kept
         .iter()
@@ -284,7 +287,9 @@ mod tests {
         // the stub: it is not a lone pole, and the branch's parent is the stem.
         let traced = [run(10, 0, 120, 0, None), run(11, 60, 64, 1, Some(0)), run(12, 64, 124, 2, Some(1))];
         let has_child = [false, true, false];
-        let (keep, parent, order) = kept_hierarchy(&traced, vec![true, false, true], &has_child, 20.0, |_| true);
+        let length: Vec<f64> = traced.iter().map(|t| graph::path_length(&t.pixels)).collect();
+        let (keep, parent, order) =
+            kept_hierarchy(&traced, &length, vec![true, false, true], &has_child, 20.0, |_| true);
         assert_eq!(keep, [true, false, true]);
         assert_eq!(parent[2], Some(0));
         assert_eq!(order[2], 1);
@@ -292,9 +297,9 @@ mod tests {
             assert!(parent[k].is_none_or(|q| keep[q]), "branch {k}'s parent is kept");
         }
         // Nothing kept below it: the pole goes.
-        let (keep, _, _) = kept_hierarchy(&traced, vec![true, false, false], &has_child, 20.0, |_| true);
+        let (keep, _, _) = kept_hierarchy(&traced, &length, vec![true, false, false], &has_child, 20.0, |_| true);
         assert_eq!(keep, [false, false, false]);
-        let (keep, _, _) = kept_hierarchy(&traced, vec![true, false, false], &has_child, 20.0, |_| false);
+        let (keep, _, _) = kept_hierarchy(&traced, &length, vec![true, false, false], &has_child, 20.0, |_| false);
         assert_eq!(keep, [true, false, false], "not a pole: it stays");
     }
 }
