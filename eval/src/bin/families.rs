@@ -5,7 +5,9 @@
 //! `cargo run --profile test -p plantbranch-eval --bin families -- [--scenes 12] [--seed 2013]
 //! [--tuning-seed 1 | --no-gap] [--family NAME …] [--sheets DIR] [--write DIR] ["KEY=VALUE;…" …]`
 //! (positional arguments replace the four rows lines/skeleton × default/paper; `skeleton.GROUP.FIELD`
-//! keys set the skeleton model's tunables, `plantbranch_eval::tunables`)
+//! keys set the skeleton model's tunables, `plantbranch_eval::tunables`). With two rows or more,
+//! each row's difference from the first is printed with a 95 % paired bootstrap interval over the
+//! scenes: whether a change is a gain these scenes can tell from chance.
 //!
 //! Metric definitions: the `plantbranch_eval` crate docs and `families` module docs.
 
@@ -17,8 +19,8 @@ use clap::Parser;
 use image::{Rgb, RgbImage, imageops};
 use plantbranch::pipeline::{Model, Options, OverlayMode, Preset, analyze};
 use plantbranch_eval::families::{
-    FAMILY_SIZE, FAMILY_TABLE_HEADER, Family, FamilyResults, FamilyScene, GAP_TABLE_HEADER, evaluate_families,
-    family_specs, markdown_family_row, markdown_gap_row,
+    BOOTSTRAP_RESAMPLES, FAMILY_SIZE, FAMILY_TABLE_HEADER, Family, FamilyResults, FamilyScene, GAP_TABLE_HEADER,
+    evaluate_families, family_specs, markdown_family_row, markdown_gap_row, markdown_paired_row, paired_table_header,
 };
 use plantbranch_eval::tunables::options_with_tunables;
 use plantbranch_eval::{LIGHT_LEVELS, REPORTING_SEEDS, TUNING_SEEDS};
@@ -139,6 +141,27 @@ fn write_photos(dir: &Path, families: &[Family], count: usize, seed: u64) -> Res
     Ok(())
 }
 
+/// Every row after the first against the first, per family and overall, with 95 % paired
+/// bootstrap intervals over the scenes (`FamilyResults::paired_difference`).
+fn print_paired(results: &FamilyResults, rows: &[(String, Options)], families: &[Family], scenes: usize, seed: u64) {
+    println!(
+        "\nDifference from the first row (`{}`), seed {seed}: 95 % paired bootstrap interval over the {scenes} scenes \
+         of a family ({} overall), {BOOTSTRAP_RESAMPLES} resamples; in bold where it excludes 0:\n",
+        rows[0].0,
+        scenes * families.len()
+    );
+    print!("{}", paired_table_header());
+    let mut keys: Vec<Option<Family>> = families.iter().copied().map(Some).collect();
+    keys.push(None);
+    for key in keys {
+        let name = key.map_or("**all**", Family::as_str);
+        for (o, (label, _)) in rows.iter().enumerate().skip(1) {
+            let d = results.paired_difference(0, o, key, BOOTSTRAP_RESAMPLES, seed);
+            print!("{}", markdown_paired_row(name, label, &d));
+        }
+    }
+}
+
 fn main() -> ExitCode {
     match try_main() {
         Ok(()) => ExitCode::SUCCESS,
@@ -207,6 +230,9 @@ fn try_main() -> Result<(), String> {
         }
     }
     println!("\nreporting set: {reporting_s:.1} s wall");
+    if rows.len() > 1 {
+        print_paired(&reporting, &rows, &families, args.scenes, args.seed);
+    }
 
     if !args.no_gap {
         let t = Instant::now();

@@ -314,6 +314,116 @@ impl FamilyResults {
             .collect();
         summarize(&scores)
     }
+
+    /// Options `b` minus options `a` on the images of `family` (all if `None`), each figure of
+    /// [`PAIRED_FIGURES`] with its 95 % paired bootstrap interval over scenes: `resamples` times,
+    /// as many scenes as there are drawn with replacement (all light levels of a scene together,
+    /// the same scenes for both options), both summarised, the difference taken; the interval is
+    /// the 2.5th to 97.5th percentile of those differences. An interval that holds 0 is a
+    /// difference these scenes cannot tell from chance (Efron & Tibshirani, *An Introduction to
+    /// the Bootstrap*, 1993, ch. 13, the percentile interval). Deterministic in `seed`.
+    pub fn paired_difference(
+        &self,
+        a: usize,
+        b: usize,
+        family: Option<Family>,
+        resamples: usize,
+        seed: u64,
+    ) -> Vec<PairedDifference> {
+        let scenes: Vec<usize> =
+            (0..self.families.len()).filter(|&k| family.is_none_or(|want| self.families[k] == want)).collect();
+        let figures = |drawn: &mut dyn Iterator<Item = usize>| -> Vec<f64> {
+            let (mut of_a, mut of_b) = (Vec::new(), Vec::new());
+            for k in drawn {
+                of_a.extend_from_slice(&self.scores[k][a]);
+                of_b.extend_from_slice(&self.scores[k][b]);
+            }
+            let (sa, sb) = (summarize(&of_a), summarize(&of_b));
+            PAIRED_FIGURES.iter().map(|(_, f)| f(&sb) - f(&sa)).collect()
+        };
+        let observed = figures(&mut scenes.iter().copied());
+        let mut rng = SplitMix64::new(seed);
+        let mut drawn: Vec<Vec<f64>> = vec![Vec::with_capacity(resamples); PAIRED_FIGURES.len()];
+        if !scenes.is_empty() {
+            for _ in 0..resamples {
+                let picks: Vec<usize> =
+                    (0..scenes.len()).map(|_| scenes[rng.below(scenes.len() as u64) as usize]).collect();
+                for (d, v) in drawn.iter_mut().zip(figures(&mut picks.into_iter())) {
+                    d.push(v);
+                }
+            }
+        }
+        let percentile = |sorted: &[f64], q: f64| -> f64 {
+            if sorted.is_empty() {
+                return 0.0;
+            }
+            sorted[((q * (sorted.len() - 1) as f64).round() as usize).min(sorted.len() - 1)]
+        };
+        PAIRED_FIGURES
+            .iter()
+            .zip(observed)
+            .zip(drawn)
+            .map(|(((name, _), delta), mut d)| {
+                d.sort_by(f64::total_cmp);
+                PairedDifference { figure: name, delta, low: percentile(&d, 0.025), high: percentile(&d, 0.975) }
+            })
+            .collect()
+    }
+}
+
+/// One figure of [`FamilyResults::paired_difference`]: the difference and its 95 % interval.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairedDifference {
+    /// The figure's name, as in [`FAMILY_TABLE_HEADER`].
+    pub figure: &'static str,
+    /// The difference on the scenes as drawn.
+    pub delta: f64,
+    /// The interval's lower end.
+    pub low: f64,
+    /// The interval's upper end.
+    pub high: f64,
+}
+
+impl PairedDifference {
+    /// Whether the interval excludes 0: a difference these scenes can tell from chance.
+    pub fn is_clear(&self) -> bool {
+        self.low > 0.0 || self.high < 0.0
+    }
+}
+
+/// A figure's name and how it is read off a [`Summary`].
+pub type Figure = (&'static str, fn(&Summary) -> f64);
+
+/// The figures [`FamilyResults::paired_difference`] compares.
+pub const PAIRED_FIGURES: [Figure; 6] = [
+    ("length recall", |s| s.length_recall),
+    ("length precision", |s| s.length_precision),
+    ("branch recall", |s| s.branch_recall),
+    ("branch precision", |s| s.branch_precision),
+    ("exact count", |s| s.exact_count_rate),
+    ("mean abs count error", |s| s.mean_abs_count_error),
+];
+
+/// Resamples of [`FamilyResults::paired_difference`] the `families` tool draws.
+pub const BOOTSTRAP_RESAMPLES: usize = 2000;
+
+/// The header of [`markdown_paired_row`]'s table.
+pub fn paired_table_header() -> String {
+    let names: Vec<&str> = PAIRED_FIGURES.iter().map(|(n, _)| *n).collect();
+    format!("| family | options | Δ {} |\n|---|---|{}\n", names.join(" | Δ "), "---:|".repeat(names.len()))
+}
+
+/// One row of the paired-difference table: each figure as `Δ [low, high]`, in bold when the
+/// interval excludes 0.
+pub fn markdown_paired_row(family: &str, label: &str, differences: &[PairedDifference]) -> String {
+    let cells: Vec<String> = differences
+        .iter()
+        .map(|d| {
+            let cell = format!("{:+.3} [{:+.3}, {:+.3}]", d.delta, d.low, d.high);
+            if d.is_clear() { format!("**{cell}**") } else { cell }
+        })
+        .collect();
+    format!("| {family} | {label} | {} |\n", cells.join(" | "))
 }
 
 /// Photographs every scene of `specs` at `lights`, analyses each photo with each of `options` and
@@ -419,6 +529,53 @@ mod tests {
             parent,
             hidden_base_px,
         }
+    }
+
+    /// Scene `k`'s image at full light: 100 px of true centreline, `recalled` of it found.
+    fn image(scene: usize, recalled: f64) -> ImageScore {
+        ImageScore {
+            scene,
+            light: 1.0,
+            true_count: 4,
+            found_count: 4,
+            true_length_px: 100.0,
+            found_length_px: 100.0,
+            recalled_length_px: recalled,
+            precise_length_px: 90.0,
+            branches_matched: 3,
+            ..ImageScore::default()
+        }
+    }
+
+    #[test]
+    fn a_paired_bootstrap_tells_a_gain_on_every_scene_from_none() {
+        // Options 0 and 1 alike; option 2 recalls 5–8 px more on every scene, whose own recall
+        // varies far more (40–85 px) than the gain: paired, the gain is clear.
+        let base = [40.0, 85.0, 60.0, 70.0, 50.0, 75.0];
+        let gain = [5.0, 8.0, 6.0, 7.0, 5.0, 6.0];
+        let results = FamilyResults {
+            families: vec![Family::Potted; base.len()],
+            scores: (0..base.len())
+                .map(|k| vec![vec![image(k, base[k])], vec![image(k, base[k])], vec![image(k, base[k] + gain[k])]])
+                .collect(),
+            failures: vec![0; 3],
+        };
+        let same = results.paired_difference(0, 1, None, 500, 7);
+        assert_eq!(same.len(), PAIRED_FIGURES.len());
+        assert!(same.iter().all(|d| d.delta == 0.0 && d.low == 0.0 && d.high == 0.0 && !d.is_clear()), "{same:?}");
+        let better = results.paired_difference(0, 2, Some(Family::Potted), 500, 7);
+        let recall = better.iter().find(|d| d.figure == "length recall").expect("a figure");
+        assert!((recall.delta - 37.0 / 600.0).abs() < 1e-12, "{recall:?}");
+        assert!(
+            recall.is_clear() && recall.low >= 0.05 && recall.high <= 0.08 && recall.low <= recall.delta,
+            "{recall:?}"
+        );
+        assert!(better.iter().filter(|d| d.figure != "length recall").all(|d| d.delta == 0.0 && !d.is_clear()));
+        assert_eq!(better, results.paired_difference(0, 2, None, 500, 7), "deterministic; one family is all");
+        assert!(results.paired_difference(0, 2, Some(Family::Vine), 500, 7).iter().all(|d| d.delta == 0.0));
+        let row = markdown_paired_row("potted", "x", &better);
+        assert!(row.starts_with("| potted | x | **+0.062 [+0.05"), "{row}");
+        assert_eq!(paired_table_header().lines().nth(1).map(|l| l.matches("---:").count()), Some(PAIRED_FIGURES.len()));
     }
 
     #[test]
