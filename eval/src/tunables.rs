@@ -8,8 +8,10 @@ use plantbranch::pipeline::skeleton::SkeletonOptions;
 
 /// Every tunable: its name and how a value is written into [`SkeletonOptions`].
 type Setter = fn(&mut SkeletonOptions, f64);
-const TUNABLES: [(&str, Setter); 23] = [
+const TUNABLES: [(&str, Setter); 25] = [
     ("skeleton.centreline.low_ratio", |s, v| s.centreline.low_ratio = v as f32),
+    ("skeleton.centreline.min_hole_px", |s, v| s.centreline.min_hole_px = v),
+    ("skeleton.centreline.max_hole_px", |s, v| s.centreline.max_hole_px = v),
     ("skeleton.graph.spur_widths", |s, v| s.graph.spur_widths = v),
     ("skeleton.graph.spur_min_px", |s, v| s.graph.spur_min_px = v),
     ("skeleton.graph.bridge_px", |s, v| s.graph.bridge_px = v),

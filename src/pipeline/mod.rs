@@ -159,7 +159,7 @@ pub struct Options {
 /// (README, accuracy section: chosen on the real roots' `train/` split and the fixtures); an
 /// analysed copy of another size gets them in proportion ([`SkeletonOptions::scaled`]).
 pub const SKELETON_OPTIONS: SkeletonOptions = SkeletonOptions {
-    centreline: CentrelineOptions { low_ratio: 0.5 },
+    centreline: CentrelineOptions { low_ratio: 0.5, min_hole_px: 30.0, max_hole_px: 0.0 },
     graph: GraphOptions { spur_widths: 3.0, spur_min_px: 6.0, bridge_px: 12.0, bridge_angle_deg: 35.0 },
     hierarchy: HierarchyOptions {
         max_turn_deg: 60.0,

@@ -10,15 +10,26 @@
 //! (Borgefors, *Distance transformations in digital images*, CVGIP 34(3), 1986,
 //! doi:10.1016/0734-189X(86)90122-2).
 
+use image::RgbImage;
+
 use crate::pipeline::components::{RunComponents, label_components};
 use crate::pipeline::definitions::{Connectivity, GrayF32, Mask};
+use crate::pipeline::gray::RGB2GRAY_WEIGHTS;
 
-/// Tunables of [`hysteresis_mask`].
+/// Tunables of [`hysteresis_mask`] and [`fill_small_holes`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CentrelineOptions {
     /// The weak threshold as a share of the strong one (the binarisation level), in `(0, 1]`:
     /// pixels above it are kept when their 8-connected piece holds a pixel above the strong one.
     pub low_ratio: f32,
+    /// Holes of the mask (background enclosed by it, 4-connected) of at least this many pixels
+    /// and at most `max_hole_px` may be filled before thinning ([`fill_small_holes`]): smaller
+    /// ones are slivers at forks and between twigs that run close.
+    pub min_hole_px: f64,
+    /// See `min_hole_px`; 0 fills none, the default: measured on the scene families, 150 gained
+    /// on the potted scenes of two tuning seeds of four and moved nothing beyond chance on the
+    /// reporting seed (README, accuracy section).
+    pub max_hole_px: f64,
 }
 
 /// Offsets of the 8 neighbours in ring order: N, NE, E, SE, S, SW, W, NW (y grows down).
@@ -41,6 +52,81 @@ pub fn hysteresis_mask(vesselness: &GrayF32, level: f32, options: &CentrelineOpt
         }
     }
     pieces.mask(|root| strong[root])
+}
+
+/// `mask` with some of its holes filled: the 4-connected pieces of its background that touch no
+/// border of the image, of at most `max_area_px` pixels, whose mean luminance in `photo` (the image
+/// the mask was found in) lies nearer the mask pixels round them than half way to the photo's
+/// median. A leaf wider than the largest scale responds along the inside of its outline, not across
+/// it, and its mask is a ring; thinned, the ring is a loop, and a stem that passes a leaf is walked
+/// round it and out along another branch. Filled, the leaf is a blob whose midline is a short wide
+/// path. The sky or the wall seen between twigs that cross is the photo's background, not the
+/// twigs' colour: it stays a hole.
+pub fn fill_small_holes(mask: Mask, photo: &RgbImage, [min_area_px, max_area_px]: [f64; 2]) -> Mask {
+    let (w, h) = mask.dimensions();
+    if max_area_px < 1.0 || w == 0 || h == 0 || photo.dimensions() != (w, h) {
+        return mask;
+    }
+    let (wu, hu) = (w as usize, h as usize);
+    let raw = &mask.as_raw()[..wu * hu];
+    let background =
+        Mask::from_raw(w, h, raw.iter().map(|&v| if v == 0 { 255 } else { 0 }).collect()).expect("one value per pixel");
+    let pieces = RunComponents::new(&background, Connectivity::Four);
+    let mut area = vec![0.0f64; pieces.runs.len()];
+    let mut open = vec![false; pieces.runs.len()];
+    for (y, r) in pieces.row_runs() {
+        let (start, end) = pieces.runs[r];
+        let root = pieces.root[r] as usize;
+        area[root] += f64::from(end - start);
+        open[root] |= y == 0 || y + 1 == hu || start == 0 || end == w;
+    }
+    let luma = |x: usize, y: usize| -> f64 {
+        photo
+            .get_pixel(x as u32, y as u32)
+            .0
+            .iter()
+            .zip(RGB2GRAY_WEIGHTS)
+            .map(|(&v, k)| f64::from(k) * f64::from(v))
+            .sum()
+    };
+    // Each candidate hole's luminance, and that of the mask pixels 4-adjacent to it.
+    let mut inside = vec![(0.0f64, 0usize); pieces.runs.len()];
+    let mut ring = vec![(0.0f64, 0usize); pieces.runs.len()];
+    let mut any = false;
+    for (y, r) in pieces.row_runs() {
+        let root = pieces.root[r] as usize;
+        if open[root] || area[root] > max_area_px || area[root] < min_area_px {
+            continue;
+        }
+        any = true;
+        let (start, end) = pieces.runs[r];
+        for x in start as usize..end as usize {
+            inside[root].0 += luma(x, y);
+            inside[root].1 += 1;
+            for (nx, ny) in [(x - 1, y), (x + 1, y), (x, y - 1), (x, y + 1)] {
+                if raw[ny * wu + nx] != 0 {
+                    ring[root].0 += luma(nx, ny);
+                    ring[root].1 += 1;
+                }
+            }
+        }
+    }
+    if !any {
+        return mask;
+    }
+    let mut sampled: Vec<f64> =
+        (0..hu).step_by(4).flat_map(|y| (0..wu).step_by(4).map(move |x| (x, y))).map(|(x, y)| luma(x, y)).collect();
+    sampled.sort_by(f64::total_cmp);
+    let median = sampled[sampled.len() / 2];
+    let mean = |(sum, n): (f64, usize)| sum / n.max(1) as f64;
+    let holes = pieces.mask(|root| {
+        !open[root] && area[root] <= max_area_px && area[root] >= min_area_px && {
+            let (hole, edge) = (mean(inside[root]), mean(ring[root]));
+            (hole - edge).abs() * 2.0 <= (edge - median).abs()
+        }
+    });
+    let filled = raw.iter().zip(holes.as_raw()).map(|(&m, &hole)| m.max(hole)).collect();
+    Mask::from_raw(w, h, filled).expect("one value per pixel")
 }
 
 /// [`hysteresis_mask`] from [`label_components`], pixel by pixel: the reference.
@@ -292,6 +378,42 @@ mod tests {
     }
 
     #[test]
+    fn a_leaf_s_ring_is_filled_the_sky_between_twigs_is_not() {
+        // A pale wall (200); two rings of mask, 3 px thick round a 10 × 8 hole (80 px): the first
+        // round a dark leaf (60 inside and under the ring), the second round the wall seen between
+        // dark twigs (the ring 60, inside 200). A ring round a 2 × 2 hole, and a U open to the
+        // bottom border, both over the leaf's colour.
+        let (w, h) = (80u32, 40u32);
+        let ring = |x0: u32, y0: u32, iw: u32, ih: u32, x: u32, y: u32| {
+            (x0..x0 + iw + 6).contains(&x)
+                && (y0..y0 + ih + 6).contains(&y)
+                && !((x0 + 3..x0 + 3 + iw).contains(&x) && (y0 + 3..y0 + 3 + ih).contains(&y))
+        };
+        let inside = |x0: u32, y0: u32, iw: u32, ih: u32, x: u32, y: u32| {
+            (x0 + 3..x0 + 3 + iw).contains(&x) && (y0 + 3..y0 + 3 + ih).contains(&y)
+        };
+        let u = |x: u32, y: u32| (60..76).contains(&x) && (25..40).contains(&y) && !((63..73).contains(&x) && y >= 28);
+        let in_mask = |x, y| ring(2, 2, 10, 8, x, y) || ring(22, 2, 10, 8, x, y) || ring(44, 2, 2, 2, x, y) || u(x, y);
+        let mask = Mask::from_fn(w, h, |x, y| image::Luma([if in_mask(x, y) { 255 } else { 0 }]));
+        let photo = RgbImage::from_fn(w, h, |x, y| {
+            let dark = in_mask(x, y)
+                || inside(2, 2, 10, 8, x, y)
+                || inside(44, 2, 2, 2, x, y)
+                || (63..73).contains(&x) && y >= 28;
+            image::Rgb(if dark { [50, 70, 40] } else { [200, 200, 200] })
+        });
+        let filled = fill_small_holes(mask.clone(), &photo, [30.0, 150.0]);
+        let at = |m: &Mask, x, y| m.get_pixel(x, y)[0] != 0;
+        assert!(at(&filled, 9, 8), "the leaf's inside is filled");
+        assert!(!at(&filled, 29, 8), "the wall between the twigs stays a hole");
+        assert!(!at(&filled, 47, 5), "a 4-px sliver is below min_hole_px");
+        assert!(!at(&filled, 67, 35), "open to the border: not a hole");
+        assert_eq!(count(&filled), count(&mask) + 80);
+        assert_eq!(fill_small_holes(mask.clone(), &photo, [30.0, 79.0]), mask, "80 px is above max_hole_px");
+        assert_eq!(fill_small_holes(mask.clone(), &photo, [30.0, 0.0]), mask, "0 fills none");
+    }
+
+    #[test]
     fn a_thick_bar_thins_to_one_pixel_line() {
         let bar = Mask::from_fn(40, 11, |x, y| {
             image::Luma([if (3..8).contains(&y) && (2..38).contains(&x) { 255 } else { 0 }])
@@ -387,7 +509,7 @@ mod tests {
                 image::Luma([bump + 0.05 * noise.below(100) as f32 / 100.0])
             });
             for (level, low_ratio) in [(0.5, 0.5), (0.9, 0.3), (0.2, 1.0)] {
-                let o = CentrelineOptions { low_ratio };
+                let o = CentrelineOptions { low_ratio, min_hole_px: 0.0, max_hole_px: 0.0 };
                 let want = hysteresis_mask_reference(&v, level, &o);
                 assert_eq!(hysteresis_mask(&v, level, &o), want, "{w}×{h}");
                 let weak = v.as_raw().iter().filter(|&&v| v > level * low_ratio).count();
@@ -407,7 +529,7 @@ mod tests {
                 _ => 0.0,
             }])
         });
-        let m = hysteresis_mask(&v, 0.5, &CentrelineOptions { low_ratio: 0.5 });
+        let m = hysteresis_mask(&v, 0.5, &CentrelineOptions { low_ratio: 0.5, min_hole_px: 0.0, max_hole_px: 0.0 });
         let row: Vec<bool> = (0..10).map(|x| m.get_pixel(x, 1).0[0] != 0).collect();
         assert_eq!(row, [true, true, true, true, true, true, true, true, false, false]);
     }

@@ -1,11 +1,12 @@
 //! The skeleton model (DESIGN.md §5.4): curved branches and their hierarchy, traced along the
 //! vesselness's centrelines instead of fitted as straight Hough lines.
 //!
-//! Steps, one module each: [`centreline`] (hysteresis mask, thinning, local width) → [`graph`]
-//! (tips, junctions and paths; spurs pruned, gaps bridged) → [`hierarchy`] (a base per piece, the
-//! continuation rule at forks, order and parent, paths cut where they fold back) → [`simplify`]
-//! (polylines) → [`evidence`] (what is straight and man-made, or too small, is not a branch; a cut
-//! path is judged whole too). [`trace_branches`] runs them in order.
+//! Steps, one module each: [`centreline`] (hysteresis mask, its small holes filled if asked,
+//! thinning, local width) → [`graph`] (tips, junctions and paths; spurs pruned, gaps bridged) →
+//! [`hierarchy`] (a base per piece, the continuation rule at forks, order and parent, paths cut
+//! where they fold back) → [`simplify`] (polylines) → [`evidence`] (what is straight and man-made,
+//! or too small, is not a branch; a cut path is judged whole too). [`trace_branches`] runs them in
+//! order.
 
 pub mod centreline;
 pub mod evidence;
@@ -45,6 +46,8 @@ impl SkeletonOptions {
     pub fn scaled(&self, factor: f64) -> SkeletonOptions {
         let mut o = *self;
         let px = |v: f64| (v * factor).max(1.0);
+        o.centreline.min_hole_px *= factor * factor;
+        o.centreline.max_hole_px *= factor * factor;
         o.graph.spur_min_px = px(o.graph.spur_min_px);
         o.graph.bridge_px = px(o.graph.bridge_px);
         o.hierarchy.max_junction_px = px(o.hierarchy.max_junction_px);
@@ -198,8 +201,11 @@ pub fn trace_branches(
 ) -> Result<Traced, PipelineError> {
     let check = || if stop() { Err(PipelineError::Cancelled) } else { Ok(()) };
     let stride = vesselness.width() as usize;
-    let mask =
-        remove_small_components(&centreline::hysteresis_mask(vesselness, level, &options.centreline), size_filter);
+    let mask = centreline::fill_small_holes(
+        remove_small_components(&centreline::hysteresis_mask(vesselness, level, &options.centreline), size_filter),
+        photo,
+        [options.centreline.min_hole_px, options.centreline.max_hole_px],
+    );
     let mut width = centreline::distance_to_background(&mask);
     for w in &mut width {
         *w = (2.0 * *w - 1.0).max(1.0);
