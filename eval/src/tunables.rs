@@ -8,7 +8,7 @@ use plantbranch::pipeline::skeleton::SkeletonOptions;
 
 /// Every tunable: its name and how a value is written into [`SkeletonOptions`].
 type Setter = fn(&mut SkeletonOptions, f64);
-const TUNABLES: [(&str, Setter); 25] = [
+const TUNABLES: [(&str, Setter); 26] = [
     ("skeleton.centreline.low_ratio", |s, v| s.centreline.low_ratio = v as f32),
     ("skeleton.centreline.min_hole_px", |s, v| s.centreline.min_hole_px = v),
     ("skeleton.centreline.max_hole_px", |s, v| s.centreline.max_hole_px = v),
@@ -33,6 +33,7 @@ const TUNABLES: [(&str, Setter); 25] = [
     ("skeleton.evidence.min_aspect", |s, v| s.evidence.min_aspect = v),
     ("skeleton.evidence.min_tree_px", |s, v| s.evidence.min_tree_px = v),
     ("skeleton.evidence.max_edge_share", |s, v| s.evidence.max_edge_share = v),
+    ("skeleton.evidence.cut_edge_share", |s, v| s.evidence.cut_edge_share = v),
     ("skeleton.evidence.lone_pole_px", |s, v| s.evidence.lone_pole_px = v),
 ];
 

@@ -181,6 +181,7 @@ pub const SKELETON_OPTIONS: SkeletonOptions = SkeletonOptions {
         min_aspect: 6.0,
         min_tree_px: 60.0,
         max_edge_share: 0.5,
+        cut_edge_share: 1.0,
         lone_pole_px: 100.0,
     },
 };

@@ -33,10 +33,12 @@
 //! the centre between its two sides' brightness and the sides unlike each other. A path whose
 //! samples are mostly like that ([`is_edge`]) is dropped.
 
-use image::RgbImage;
+use image::{Luma, RgbImage};
 
+use super::graph::{SkeletonGraph, path_length};
+use super::{hierarchy, simplify};
 use crate::pipeline::colour::is_plant_coloured;
-use crate::pipeline::definitions::{Point, polyline_length};
+use crate::pipeline::definitions::{Mask, Point, polyline_length};
 use crate::pipeline::gray::RGB2GRAY_WEIGHTS;
 
 /// Tunables of [`is_man_made`] and of the length rules. Lengths are pixels of the analysed image.
@@ -61,6 +63,11 @@ pub struct EvidenceOptions {
     /// A path more than this share of whose samples lie on a step edge rather than a ridge is
     /// dropped ([`is_edge`]); 1 keeps every path.
     pub max_edge_share: f64,
+    /// An edge of the centreline's graph at least `min_branch_px` long more than this share of
+    /// whose samples lie on a step edge is cut out before the hierarchy ([`cut_step_edges`]);
+    /// 1 cuts none, the default: 0.85 recalled more length on every seed of the scene families
+    /// and cost the potted scenes of the reporting seed branch precision (README, accuracy).
+    pub cut_edge_share: f64,
     /// A path standing alone that is at least this long, enters from the border and is straight is
     /// a pole ([`is_lone_pole`]); infinity keeps every path.
     pub lone_pole_px: f64,
@@ -172,6 +179,88 @@ pub fn is_edge(points: &[Point], photo: &RgbImage, width_px: f64, options: &Evid
     !sections.is_empty() && edge as f64 > options.max_edge_share * sections.len() as f64
 }
 
+/// `centreline` without the inner pixels of the edges of its `graph` that lie on a step edge
+/// (more than `cut_edge_share` of their cross-sections, as [`is_edge`] judges; edges shorter than
+/// `min_branch_px` are not judged), `width` being the local width at each pixel of the
+/// `stride`-wide analysed image `photo`; `None` when none is. A pot's rim and sides, a table's edge
+/// and a leaf's outline meet a plant's centreline at junctions: left in, they are walked as the
+/// stem's continuation (the stem's base is a junction with the rim, not a tip) and the whole path
+/// goes as an edge, the stem with it. Cut out first, the stem starts at the rim. An edge whose
+/// removal would part two pieces that both hold wood (an edge of branch length that is not on a
+/// step edge) stays: a leaf's outline at a fork may be all that joins a stem to its side branch.
+pub fn cut_step_edges(
+    centreline: &Mask,
+    graph: &SkeletonGraph,
+    photo: &RgbImage,
+    width: &[f32],
+    stride: usize,
+    options: &EvidenceOptions,
+) -> Option<Mask> {
+    if options.cut_edge_share >= 1.0 {
+        return None;
+    }
+    let judged = EvidenceOptions { max_edge_share: options.cut_edge_share, ..*options };
+    let long = |k: usize| path_length(&graph.edges[k].pixels) >= options.min_branch_px;
+    let inner = |k: usize| {
+        let p = &graph.edges[k].pixels;
+        &p[1..p.len().saturating_sub(1).max(1)]
+    };
+    let step: Vec<bool> = (0..graph.edges.len())
+        .map(|k| {
+            let inner = inner(k);
+            if inner.is_empty() || !long(k) {
+                return false;
+            }
+            let points: Vec<Point> = inner.iter().map(|p| Point::new(f64::from(p[0]), f64::from(p[1]))).collect();
+            let polyline = simplify::simplify(&simplify::smooth(&points, 2), 1.0);
+            is_edge(&polyline, photo, hierarchy::mean_width(inner, width, stride), &judged)
+        })
+        .collect();
+    if !step.contains(&true) {
+        return None;
+    }
+    let mut adjacent: Vec<Vec<usize>> = vec![Vec::new(); graph.nodes.len()];
+    for (k, e) in graph.edges.iter().enumerate() {
+        adjacent[e.from].push(k);
+        adjacent[e.to].push(k);
+    }
+    // The edges reached from `node` without `edge` and those cut, and whether `other` is among
+    // their ends.
+    let reach = |node: usize, edge: usize, other: usize, cut: &[bool]| -> (Vec<usize>, bool) {
+        let mut seen = vec![false; graph.nodes.len()];
+        let (mut stack, mut edges, mut found) = (vec![node], Vec::new(), node == other);
+        seen[node] = true;
+        while let Some(n) = stack.pop() {
+            for &k in adjacent[n].iter().filter(|&&k| k != edge && !cut[k]) {
+                let e = &graph.edges[k];
+                let m = if e.from == n { e.to } else { e.from };
+                edges.push(k);
+                if !seen[m] {
+                    seen[m] = true;
+                    found |= m == other;
+                    stack.push(m);
+                }
+            }
+        }
+        (edges, found)
+    };
+    let wood = |edges: &[usize]| edges.iter().any(|&k| !step[k] && long(k));
+    let mut cut = vec![false; graph.edges.len()];
+    let mut centre = centreline.clone();
+    for k in (0..graph.edges.len()).filter(|&k| step[k]) {
+        let e = &graph.edges[k];
+        let (near, joined) = reach(e.from, k, e.to, &cut);
+        if !joined && wood(&near) && wood(&reach(e.to, k, e.from, &cut).0) {
+            continue;
+        }
+        cut[k] = true;
+        for p in inner(k) {
+            centre.put_pixel(p[0], p[1], Luma([0]));
+        }
+    }
+    Some(centre)
+}
+
 /// Whether `points` (a branch's centreline in `photo`, `width_px` wide) is brighter than both of
 /// its sides on more than half of its cross-sections (as [`is_edge`]): a pale ridge.
 pub fn is_pale_ridge(points: &[Point], photo: &RgbImage, width_px: f64) -> bool {
@@ -253,6 +342,7 @@ mod tests {
         min_aspect: 0.0,
         min_tree_px: 20.0,
         max_edge_share: 0.5,
+        cut_edge_share: 0.85,
         lone_pole_px: 100.0,
     };
 
@@ -333,6 +423,49 @@ mod tests {
         let from_top = [Point::new(100.0, 0.0), Point::new(100.0, 150.0)];
         assert!(is_pale_ridge(&from_top, &paper, 5.0));
         assert!(is_man_made(&from_top, &paper, 5.0, false, &OPTIONS), "a pale stripe entering from the border");
+    }
+
+    /// A `w × h` one-pixel centreline of the straight runs `runs` (horizontal, vertical or diagonal).
+    fn centreline_of(w: u32, h: u32, runs: &[[(u32, u32); 2]]) -> Mask {
+        let mut m = Mask::new(w, h);
+        for &[(x0, y0), (x1, y1)] in runs {
+            for t in 0..=x0.abs_diff(x1).max(y0.abs_diff(y1)) {
+                let (x, y) = (
+                    if x1 >= x0 { x0 + t.min(x1 - x0) } else { x0 - t.min(x0 - x1) },
+                    if y1 >= y0 { y0 + t.min(y1 - y0) } else { y0 - t.min(y0 - y1) },
+                );
+                m.put_pixel(x, y, Luma([255]));
+            }
+        }
+        m
+    }
+
+    #[test]
+    fn a_pot_s_rim_is_cut_from_the_stem_a_leaf_s_outline_between_stem_and_branch_is_not() {
+        let wall = image::Rgb([220, 220, 215]);
+        let dark = image::Rgb([60, 50, 40]);
+        let width = vec![1.0f32; 100 * 100];
+        // A 3-px stem at x = 50 down to a pot whose top (y = 60) is a step edge; the centreline
+        // runs up the stem and along the rim both ways (a T).
+        let photo =
+            RgbImage::from_fn(100, 100, |x, y| if y >= 61 || (49..=51).contains(&x) && y < 60 { dark } else { wall });
+        let t = centreline_of(100, 100, &[[(50, 10), (50, 60)], [(20, 60), (80, 60)]]);
+        let graph = super::super::graph::build_graph(&t);
+        let cut = cut_step_edges(&t, &graph, &photo, &width, 100, &OPTIONS).expect("the rim is cut");
+        assert!(cut.get_pixel(50, 30)[0] != 0, "the stem stays");
+        assert!(cut.get_pixel(30, 60)[0] == 0 && cut.get_pixel(70, 60)[0] == 0, "both arms of the rim go");
+        let off = EvidenceOptions { cut_edge_share: 1.0, ..OPTIONS };
+        assert!(cut_step_edges(&t, &graph, &photo, &width, 100, &off).is_none());
+        // Two upright stems at x = 30 and 70 joined at y = 50 along the top of a dark leaf (a step
+        // edge): cut, the two would part, each holding wood; it stays.
+        let photo = RgbImage::from_fn(100, 100, |x, y| {
+            let stem = (29..=31).contains(&x) || (69..=71).contains(&x);
+            if stem || (33..=67).contains(&x) && (51..=60).contains(&y) { dark } else { wall }
+        });
+        let h = centreline_of(100, 100, &[[(30, 10), (30, 90)], [(70, 10), (70, 90)], [(31, 50), (69, 50)]]);
+        let graph = super::super::graph::build_graph(&h);
+        let kept = cut_step_edges(&h, &graph, &photo, &width, 100, &OPTIONS).unwrap_or_else(|| h.clone());
+        assert_eq!(kept, h, "nothing is cut");
     }
 
     #[test]

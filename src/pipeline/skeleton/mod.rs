@@ -215,6 +215,13 @@ pub fn trace_branches(
     let pruned = graph::prune_spurs(&thin, &width, &options.graph);
     let bridged = graph::bridge_gaps(&pruned, &options.graph);
     let graph = graph::build_graph(&bridged);
+    let (bridged, graph) = match evidence::cut_step_edges(&bridged, &graph, photo, &width, stride, &options.evidence) {
+        Some(cut) => {
+            let graph = graph::build_graph(&cut);
+            (cut, graph)
+        }
+        None => (bridged, graph),
+    };
     check()?;
     let traced = hierarchy::assemble_branches(&graph, &width, stride, &options.hierarchy, stop)
         .ok_or(PipelineError::Cancelled)?;
