@@ -179,15 +179,21 @@ pub fn is_edge(points: &[Point], photo: &RgbImage, width_px: f64, options: &Evid
     !sections.is_empty() && edge as f64 > options.max_edge_share * sections.len() as f64
 }
 
-/// `centreline` without the inner pixels of the edges of its `graph` that lie on a step edge
-/// (more than `cut_edge_share` of their cross-sections, as [`is_edge`] judges; edges shorter than
-/// `min_branch_px` are not judged), `width` being the local width at each pixel of the
-/// `stride`-wide analysed image `photo`; `None` when none is. A pot's rim and sides, a table's edge
-/// and a leaf's outline meet a plant's centreline at junctions: left in, they are walked as the
-/// stem's continuation (the stem's base is a junction with the rim, not a tip) and the whole path
-/// goes as an edge, the stem with it. Cut out first, the stem starts at the rim. An edge whose
-/// removal would part two pieces that both hold wood (an edge of branch length that is not on a
-/// step edge) stays: a leaf's outline at a fork may be all that joins a stem to its side branch.
+/// [`cut_step_edges`] leaves this many pixels of a cut edge at each of its ends: the fork it left
+/// stays a fork. Cut whole, a leaf's outline leaving a stem where a side branch does makes the
+/// stem and the side branch one path through a point of two neighbours.
+const CUT_STUB_PX: usize = 2;
+
+/// `centreline` without the inner pixels (all but [`CUT_STUB_PX`] at each end) of the edges of
+/// its `graph` that lie on a step edge (more than `cut_edge_share` of their cross-sections, as
+/// [`is_edge`] judges; edges shorter than `min_branch_px` are not judged), `width` being the local
+/// width at each pixel of the `stride`-wide analysed image `photo`; `None` when none is. A pot's
+/// rim and sides, a table's edge and a leaf's outline meet a plant's centreline at junctions: left
+/// in, they are walked as the stem's continuation (the stem's base is a junction with the rim, not
+/// a tip) and the whole path goes as an edge, the stem with it. Cut out first, the stem starts at
+/// the rim. An edge whose removal would part two pieces that both hold wood (an edge of branch
+/// length that is not on a step edge) stays: a leaf's outline at a fork may be all that joins a
+/// stem to its side branch.
 pub fn cut_step_edges(
     centreline: &Mask,
     graph: &SkeletonGraph,
@@ -254,7 +260,9 @@ pub fn cut_step_edges(
             continue;
         }
         cut[k] = true;
-        for p in inner(k) {
+        let inner = inner(k);
+        let stub = CUT_STUB_PX.min(inner.len() / 2);
+        for p in &inner[stub..inner.len() - stub] {
             centre.put_pixel(p[0], p[1], Luma([0]));
         }
     }
