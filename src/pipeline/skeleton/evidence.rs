@@ -174,9 +174,15 @@ pub fn is_edge(points: &[Point], photo: &RgbImage, width_px: f64, options: &Evid
     if points.len() < 2 || options.max_edge_share >= 1.0 {
         return false;
     }
+    edge_share(points, photo, width_px).is_some_and(|share| share > options.max_edge_share)
+}
+
+/// The share of the cross-sections of `points` (every 2 px, as [`is_edge`] reads them) that lie on
+/// a step edge; `None` when there are none.
+fn edge_share(points: &[Point], photo: &RgbImage, width_px: f64) -> Option<f64> {
     let sections = cross_sections(points, photo, width_px);
     let edge = sections.iter().filter(|&&[l, c, r]| (l - r).abs() > (c - (l + r) / 2.0).abs()).count();
-    !sections.is_empty() && edge as f64 > options.max_edge_share * sections.len() as f64
+    (!sections.is_empty()).then(|| edge as f64 / sections.len() as f64)
 }
 
 /// [`cut_step_edges`] leaves this many pixels of a cut edge at each of its ends: the fork it left
@@ -205,23 +211,26 @@ pub fn cut_step_edges(
     if options.cut_edge_share >= 1.0 {
         return None;
     }
-    let judged = EvidenceOptions { max_edge_share: options.cut_edge_share, ..*options };
     let long = |k: usize| path_length(&graph.edges[k].pixels) >= options.min_branch_px;
     let inner = |k: usize| {
         let p = &graph.edges[k].pixels;
         &p[1..p.len().saturating_sub(1).max(1)]
     };
-    let step: Vec<bool> = (0..graph.edges.len())
+    let share: Vec<f64> = (0..graph.edges.len())
         .map(|k| {
             let inner = inner(k);
             if inner.is_empty() || !long(k) {
-                return false;
+                return 0.0;
             }
             let points: Vec<Point> = inner.iter().map(|p| Point::new(f64::from(p[0]), f64::from(p[1]))).collect();
             let polyline = simplify::simplify(&simplify::smooth(&points, 2), 1.0);
-            is_edge(&polyline, photo, hierarchy::mean_width(inner, width, stride), &judged)
+            if polyline.len() < 2 {
+                return 0.0;
+            }
+            edge_share(&polyline, photo, hierarchy::mean_width(inner, width, stride)).unwrap_or(0.0)
         })
         .collect();
+    let step: Vec<bool> = share.iter().map(|&s| s > options.cut_edge_share).collect();
     if !step.contains(&true) {
         return None;
     }
