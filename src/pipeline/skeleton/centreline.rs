@@ -55,9 +55,9 @@ pub fn hysteresis_mask(vesselness: &GrayF32, level: f32, options: &CentrelineOpt
 }
 
 /// `mask` with some of its holes filled: the 4-connected pieces of its background that touch no
-/// border of the image, of at most `max_area_px` pixels, whose mean luminance in `photo` (the image
-/// the mask was found in) lies nearer the mask pixels round them than half way to the photo's
-/// median. A leaf wider than the largest scale responds along the inside of its outline, not across
+/// border of the image, of `min_area_px` to `max_area_px` pixels (none when `max_area_px` < 1),
+/// whose mean luminance in `photo` (the image the mask was found in) lies nearer that of the mask
+/// pixels round them than half way to the photo's median (read every 4th pixel of every 4th row). A leaf wider than the largest scale responds along the inside of its outline, not across
 /// it, and its mask is a ring; thinned, the ring is a loop, and a stem that passes a leaf is walked
 /// round it and out along another branch. Filled, the leaf is a blob whose midline is a short wide
 /// path. The sky or the wall seen between twigs that cross is the photo's background, not the
