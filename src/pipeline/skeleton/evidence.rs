@@ -188,7 +188,7 @@ fn edge_share(points: &[Point], photo: &RgbImage, width_px: f64) -> Option<f64> 
 /// [`cut_step_edges`] leaves this many pixels of a cut edge at each of its ends: the fork it left
 /// stays a fork. Cut whole, a leaf's outline leaving a stem where a side branch does makes the
 /// stem and the side branch one path through a point of two neighbours.
-const CUT_STUB_PX: usize = 2;
+pub const CUT_STUB_PX: usize = 2;
 
 /// `centreline` without the inner pixels (all but [`CUT_STUB_PX`] at each end) of the edges of
 /// its `graph` that lie on a step edge (more than `cut_edge_share` of their cross-sections, as
