@@ -8,7 +8,7 @@ use plantbranch::pipeline::skeleton::SkeletonOptions;
 
 /// Every tunable: its name and how a value is written into [`SkeletonOptions`].
 type Setter = fn(&mut SkeletonOptions, f64);
-const TUNABLES: [(&str, Setter); 26] = [
+const TUNABLES: [(&str, Setter); 28] = [
     ("skeleton.centreline.low_ratio", |s, v| s.centreline.low_ratio = v as f32),
     ("skeleton.centreline.min_hole_px", |s, v| s.centreline.min_hole_px = v),
     ("skeleton.centreline.max_hole_px", |s, v| s.centreline.max_hole_px = v),
@@ -31,6 +31,8 @@ const TUNABLES: [(&str, Setter); 26] = [
     ("skeleton.evidence.border_px", |s, v| s.evidence.border_px = v),
     ("skeleton.evidence.min_branch_px", |s, v| s.evidence.min_branch_px = v),
     ("skeleton.evidence.min_aspect", |s, v| s.evidence.min_aspect = v),
+    ("skeleton.evidence.leaf_width_px", |s, v| s.evidence.leaf_width_px = v),
+    ("skeleton.evidence.leaf_aspect", |s, v| s.evidence.leaf_aspect = v),
     ("skeleton.evidence.min_tree_px", |s, v| s.evidence.min_tree_px = v),
     ("skeleton.evidence.max_edge_share", |s, v| s.evidence.max_edge_share = v),
     ("skeleton.evidence.cut_edge_share", |s, v| s.evidence.cut_edge_share = v),

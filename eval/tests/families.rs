@@ -34,7 +34,8 @@ const fn floors(length_recall: f64, length_precision: f64, branch_recall: f64, m
 
 /// `model=skeleton`, `default` preset, per family in [`Family::ALL`] order (measured with the stem-stretch exemption of the colour rule, after 7ea2d02).
 const SKELETON_FLOORS: [Floors; 5] = [
-    // potted: measured 0.897 / 0.806 / 0.958 / 2.67 since directions at junctions are measured
+    // potted: measured 0.895 / 0.839 / 0.958 / 1.83 with the leaf rule (README), 0.897 / 0.806 /
+    // 0.958 / 2.67 before it and since directions at junctions are measured
     // beyond the fork and upright inner stems with branches are not judged by colour (0.771 /
     // 0.889 / 0.750 / 0.17 before: on scene 0 the stem is found whole now, but the piece's base
     // is a leaf's tip and two pieces of the pot's rim stay, 10 found for 6; on the reporting

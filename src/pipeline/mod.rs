@@ -179,6 +179,8 @@ pub const SKELETON_OPTIONS: SkeletonOptions = SkeletonOptions {
         border_px: 8.0,
         min_branch_px: 15.0,
         min_aspect: 6.0,
+        leaf_width_px: 5.0,
+        leaf_aspect: 10.0,
         min_tree_px: 60.0,
         max_edge_share: 0.5,
         cut_edge_share: 1.0,

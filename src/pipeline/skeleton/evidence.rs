@@ -16,7 +16,9 @@
 //! upright condition it kept a plant holder's bar on the `setaria` fixture. Pieces with little
 //! centreline in all are clutter.
 //! A path shorter than a few of its own widths (`min_aspect`) is the midline of a blob, not a
-//! branch: a leaf blade with its petiole, a knot, a clump of foliage.
+//! branch: a leaf blade with its petiole, a knot, a clump of foliage. A branch is narrower than the
+//! one it grows from: a path that grows nothing, is wider than its parent, at least `leaf_width_px`
+//! wide and shorter than `leaf_aspect` of its widths is a blade on its petiole.
 //!
 //! The colour rules do not judge a pale path that lies inside the photo. A path brighter than both
 //! its sides ([`is_pale_ridge`]) is pale, and pale has no hue to judge: white and cream roots on
@@ -57,6 +59,12 @@ pub struct EvidenceOptions {
     /// A branch shorter than this many times its mean width is dropped: the midline of a blob (a
     /// leaf blade, a knot, a clump), not a branch; 0 keeps every path.
     pub min_aspect: f64,
+    /// A path that grows nothing, is wider than the path it grows from, at least this wide and
+    /// shorter than `leaf_aspect` times its width is a leaf's blade on its petiole, not a branch:
+    /// a branch is narrower than the one it grows from. Infinity keeps every path.
+    pub leaf_width_px: f64,
+    /// See `leaf_width_px`.
+    pub leaf_aspect: f64,
     /// A tree of kept branches (an order-0 branch and all that grows from it) whose lengths add up
     /// to less than this is dropped (clutter).
     pub min_tree_px: f64,
@@ -357,6 +365,8 @@ mod tests {
         border_px: 3.0,
         min_branch_px: 8.0,
         min_aspect: 0.0,
+        leaf_width_px: f64::INFINITY,
+        leaf_aspect: 10.0,
         min_tree_px: 20.0,
         max_edge_share: 0.5,
         cut_edge_share: 0.85,

@@ -58,6 +58,7 @@ impl SkeletonOptions {
         o.evidence.border_px = px(o.evidence.border_px);
         o.evidence.min_branch_px = px(o.evidence.min_branch_px);
         o.evidence.min_tree_px = px(o.evidence.min_tree_px);
+        o.evidence.leaf_width_px = px(o.evidence.leaf_width_px);
         o.evidence.lone_pole_px = px(o.evidence.lone_pole_px);
         o
     }
@@ -103,12 +104,21 @@ impl Judged {
                 has_child[q] = true;
             }
         }
+        // A branch is narrower than the one it grows from; a blade on its petiole is not
+        // (`EvidenceOptions::leaf_width_px`).
+        let is_leaf = |k: usize| {
+            !has_child[k]
+                && mean_width[k] >= ev.leaf_width_px
+                && length[k] < ev.leaf_aspect * mean_width[k]
+                && traced[k].parent.is_some_and(|q| mean_width[k] > mean_width[q])
+        };
         let keep = (0..traced.len())
             .map(|k| {
                 allowed(k)
                     && length[k] >= ev.min_branch_px.max(ev.min_aspect * mean_width[k])
                     && !evidence::is_man_made(&polylines[k], photo, mean_width[k], has_child[k], ev)
                     && !evidence::is_edge(&polylines[k], photo, mean_width[k], ev)
+                    && !is_leaf(k)
             })
             .collect();
         Judged { polylines, length, mean_width, has_child, keep }
@@ -291,6 +301,31 @@ mod tests {
     /// A vertical run of pixels at `x` from `y0` down to `y1`.
     fn run(x: u32, y0: u32, y1: u32, order: u32, parent: Option<usize>) -> TracedBranch {
         TracedBranch { pixels: (y0..=y1).map(|y| [x, y]).collect(), order, parent }
+    }
+
+    #[test]
+    fn a_short_child_wider_than_its_stem_is_a_leaf_a_narrower_or_long_one_a_branch() {
+        // On a brown photo (plant-coloured, no step edges): a 3-px stem; from it a 2-px twig, a
+        // 6-px blade 40 px long, a 6-px child 90 px long, and a 4-px blade (under leaf_width_px).
+        let photo = RgbImage::from_pixel(160, 160, image::Rgb([110, 80, 50]));
+        let traced = [
+            run(60, 10, 130, 0, None),
+            run(70, 40, 100, 1, Some(0)),
+            run(80, 40, 79, 1, Some(0)),
+            run(90, 20, 110, 1, Some(0)),
+            run(100, 40, 69, 1, Some(0)),
+        ];
+        let mut width = vec![1.0f32; 160 * 160];
+        for (t, w) in traced.iter().zip([3.0, 2.0, 6.0, 6.0, 4.0]) {
+            for p in &t.pixels {
+                width[p[1] as usize * 160 + p[0] as usize] = w;
+            }
+        }
+        let ev = crate::pipeline::SKELETON_OPTIONS.evidence;
+        let judged = Judged::new(&traced, &photo, &width, 160, &ev, |_| true);
+        assert_eq!(judged.keep, [true, true, false, true, true]);
+        let off = EvidenceOptions { leaf_width_px: f64::INFINITY, ..ev };
+        assert_eq!(Judged::new(&traced, &photo, &width, 160, &off, |_| true).keep, [true; 5]);
     }
 
     #[test]
