@@ -23,6 +23,12 @@ fn gray_of(r: f32, g: f32, b: f32) -> f32 {
     wr * r + wg * g + wb * b
 }
 
+/// One pixel's grey level in `[0, 255]`, in `f64` (the weights of [`RGB2GRAY_WEIGHTS`]): what the
+/// skeleton model's evidence reads at single points of the photo.
+pub fn luma(pixel: [u8; 3]) -> f64 {
+    pixel.iter().zip(RGB2GRAY_WEIGHTS).map(|(&v, k)| f64::from(k) * f64::from(v)).sum()
+}
+
 /// Converts an RGB photo to grey levels in `[0, 255]`.
 ///
 /// Block by block (`BLOCK_PX` pixels): the interleaved bytes are split into R, G and B arrays,

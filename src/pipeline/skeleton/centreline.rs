@@ -14,7 +14,7 @@ use image::RgbImage;
 
 use crate::pipeline::components::{RunComponents, label_components};
 use crate::pipeline::definitions::{Connectivity, GrayF32, Mask};
-use crate::pipeline::gray::RGB2GRAY_WEIGHTS;
+use crate::pipeline::gray;
 
 /// Tunables of [`hysteresis_mask`] and [`fill_small_holes`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -57,8 +57,9 @@ pub fn hysteresis_mask(vesselness: &GrayF32, level: f32, options: &CentrelineOpt
 /// `mask` with some of its holes filled: the 4-connected pieces of its background that touch no
 /// border of the image, of `min_area_px` to `max_area_px` pixels (none when `max_area_px` < 1),
 /// whose mean luminance in `photo` (the image the mask was found in) lies nearer that of the mask
-/// pixels round them than half way to the photo's median (read every 4th pixel of every 4th row). A leaf wider than the largest scale responds along the inside of its outline, not across
-/// it, and its mask is a ring; thinned, the ring is a loop, and a stem that passes a leaf is walked
+/// pixels round them than half way to the photo's median (read every 4th pixel of every 4th row).
+/// A leaf wider than the largest scale responds along the inside of its outline, not across it,
+/// and its mask is a ring; thinned, the ring is a loop, and a stem that passes a leaf is walked
 /// round it and out along another branch. Filled, the leaf is a blob whose midline is a short wide
 /// path. The sky or the wall seen between twigs that cross is the photo's background, not the
 /// twigs' colour: it stays a hole.
@@ -80,25 +81,20 @@ pub fn fill_small_holes(mask: Mask, photo: &RgbImage, [min_area_px, max_area_px]
         area[root] += f64::from(end - start);
         open[root] |= y == 0 || y + 1 == hu || start == 0 || end == w;
     }
-    let luma = |x: usize, y: usize| -> f64 {
-        photo
-            .get_pixel(x as u32, y as u32)
-            .0
-            .iter()
-            .zip(RGB2GRAY_WEIGHTS)
-            .map(|(&v, k)| f64::from(k) * f64::from(v))
-            .sum()
-    };
+    let luma = |x: usize, y: usize| gray::luma(photo.get_pixel(x as u32, y as u32).0);
+    let candidate: Vec<bool> =
+        (0..pieces.runs.len()).map(|r| !open[r] && (min_area_px..=max_area_px).contains(&area[r])).collect();
+    if !candidate.contains(&true) {
+        return mask;
+    }
     // Each candidate hole's luminance, and that of the mask pixels 4-adjacent to it.
     let mut inside = vec![(0.0f64, 0usize); pieces.runs.len()];
     let mut ring = vec![(0.0f64, 0usize); pieces.runs.len()];
-    let mut any = false;
     for (y, r) in pieces.row_runs() {
         let root = pieces.root[r] as usize;
-        if open[root] || area[root] > max_area_px || area[root] < min_area_px {
+        if !candidate[root] {
             continue;
         }
-        any = true;
         let (start, end) = pieces.runs[r];
         for x in start as usize..end as usize {
             inside[root].0 += luma(x, y);
@@ -111,16 +107,13 @@ pub fn fill_small_holes(mask: Mask, photo: &RgbImage, [min_area_px, max_area_px]
             }
         }
     }
-    if !any {
-        return mask;
-    }
     let mut sampled: Vec<f64> =
         (0..hu).step_by(4).flat_map(|y| (0..wu).step_by(4).map(move |x| (x, y))).map(|(x, y)| luma(x, y)).collect();
     sampled.sort_by(f64::total_cmp);
     let median = sampled[sampled.len() / 2];
     let mean = |(sum, n): (f64, usize)| sum / n.max(1) as f64;
     let holes = pieces.mask(|root| {
-        !open[root] && area[root] <= max_area_px && area[root] >= min_area_px && {
+        candidate[root] && {
             let (hole, edge) = (mean(inside[root]), mean(ring[root]));
             (hole - edge).abs() * 2.0 <= (edge - median).abs()
         }

@@ -41,7 +41,7 @@ use super::graph::{SkeletonGraph, path_length};
 use super::{hierarchy, simplify};
 use crate::pipeline::colour::is_plant_coloured;
 use crate::pipeline::definitions::{Mask, Point, polyline_length};
-use crate::pipeline::gray::RGB2GRAY_WEIGHTS;
+use crate::pipeline::gray;
 
 /// Tunables of [`is_man_made`] and of the length rules. Lengths are pixels of the analysed image.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -219,26 +219,20 @@ pub fn cut_step_edges(
     if options.cut_edge_share >= 1.0 {
         return None;
     }
-    let long = |k: usize| path_length(&graph.edges[k].pixels) >= options.min_branch_px;
+    let long: Vec<bool> = graph.edges.iter().map(|e| path_length(&e.pixels) >= options.min_branch_px).collect();
     let inner = |k: usize| {
         let p = &graph.edges[k].pixels;
         &p[1..p.len().saturating_sub(1).max(1)]
     };
-    let share: Vec<f64> = (0..graph.edges.len())
+    let step: Vec<bool> = (0..graph.edges.len())
         .map(|k| {
-            let inner = inner(k);
-            if inner.is_empty() || !long(k) {
-                return 0.0;
-            }
-            let points: Vec<Point> = inner.iter().map(|p| Point::new(f64::from(p[0]), f64::from(p[1]))).collect();
-            let polyline = simplify::simplify(&simplify::smooth(&points, 2), 1.0);
-            if polyline.len() < 2 {
-                return 0.0;
-            }
-            edge_share(&polyline, photo, hierarchy::mean_width(inner, width, stride)).unwrap_or(0.0)
+            let (inner, polyline) = (inner(k), simplify::polyline(inner(k)));
+            long[k]
+                && polyline.len() >= 2
+                && edge_share(&polyline, photo, hierarchy::mean_width(inner, width, stride))
+                    .is_some_and(|share| share > options.cut_edge_share)
         })
         .collect();
-    let step: Vec<bool> = share.iter().map(|&s| s > options.cut_edge_share).collect();
     if !step.contains(&true) {
         return None;
     }
@@ -247,17 +241,17 @@ pub fn cut_step_edges(
         adjacent[e.from].push(k);
         adjacent[e.to].push(k);
     }
-    // The edges reached from `node` without `edge` and those cut, and whether `other` is among
-    // their ends.
-    let reach = |node: usize, edge: usize, other: usize, cut: &[bool]| -> (Vec<usize>, bool) {
+    // Over the edges reached from `node` without `edge` and those cut: whether one of them is
+    // wood (of branch length, not a step edge), and whether `other` is among their ends.
+    let reach = |node: usize, edge: usize, other: usize, cut: &[bool]| -> (bool, bool) {
         let mut seen = vec![false; graph.nodes.len()];
-        let (mut stack, mut edges, mut found) = (vec![node], Vec::new(), node == other);
+        let (mut stack, mut wood, mut found) = (vec![node], false, node == other);
         seen[node] = true;
         while let Some(n) = stack.pop() {
             for &k in adjacent[n].iter().filter(|&&k| k != edge && !cut[k]) {
                 let e = &graph.edges[k];
                 let m = if e.from == n { e.to } else { e.from };
-                edges.push(k);
+                wood |= long[k] && !step[k];
                 if !seen[m] {
                     seen[m] = true;
                     found |= m == other;
@@ -265,15 +259,14 @@ pub fn cut_step_edges(
                 }
             }
         }
-        (edges, found)
+        (wood, found)
     };
-    let wood = |edges: &[usize]| edges.iter().any(|&k| !step[k] && long(k));
     let mut cut = vec![false; graph.edges.len()];
     let mut centre = centreline.clone();
     for k in (0..graph.edges.len()).filter(|&k| step[k]) {
         let e = &graph.edges[k];
-        let (near, joined) = reach(e.from, k, e.to, &cut);
-        if !joined && wood(&near) && wood(&reach(e.to, k, e.from, &cut).0) {
+        let (near_wood, joined) = reach(e.from, k, e.to, &cut);
+        if !joined && near_wood && reach(e.to, k, e.from, &cut).0 {
             continue;
         }
         cut[k] = true;
@@ -299,10 +292,8 @@ pub fn is_pale_ridge(points: &[Point], photo: &RgbImage, width_px: f64) -> bool 
 /// further).
 fn cross_sections(points: &[Point], photo: &RgbImage, width_px: f64) -> Vec<[f64; 3]> {
     let (w, h) = (f64::from(photo.width()) - 1.0, f64::from(photo.height()) - 1.0);
-    let luma = |x: f64, y: f64| -> f64 {
-        let p = photo.get_pixel(x.round().clamp(0.0, w) as u32, y.round().clamp(0.0, h) as u32).0;
-        p.iter().zip(RGB2GRAY_WEIGHTS).map(|(&v, k)| f64::from(k) * f64::from(v)).sum()
-    };
+    let luma =
+        |x: f64, y: f64| gray::luma(photo.get_pixel(x.round().clamp(0.0, w) as u32, y.round().clamp(0.0, h) as u32).0);
     let side = width_px.max(2.0);
     let mut out = Vec::new();
     for seg in points.windows(2) {
@@ -452,17 +443,11 @@ mod tests {
         assert!(is_man_made(&from_top, &paper, 5.0, false, &OPTIONS), "a pale stripe entering from the border");
     }
 
-    /// A `w × h` one-pixel centreline of the straight runs `runs` (horizontal, vertical or diagonal).
-    fn centreline_of(w: u32, h: u32, runs: &[[(u32, u32); 2]]) -> Mask {
+    /// A `w × h` one-pixel centreline of the straight runs `runs` (`hierarchy`'s test lines).
+    fn centreline_of(w: u32, h: u32, runs: &[[[i32; 2]; 2]]) -> Mask {
         let mut m = Mask::new(w, h);
-        for &[(x0, y0), (x1, y1)] in runs {
-            for t in 0..=x0.abs_diff(x1).max(y0.abs_diff(y1)) {
-                let (x, y) = (
-                    if x1 >= x0 { x0 + t.min(x1 - x0) } else { x0 - t.min(x0 - x1) },
-                    if y1 >= y0 { y0 + t.min(y1 - y0) } else { y0 - t.min(y0 - y1) },
-                );
-                m.put_pixel(x, y, Luma([255]));
-            }
+        for p in runs.iter().flat_map(|&[a, b]| super::super::hierarchy::tests::pixel_line(a, b)) {
+            m.put_pixel(p[0], p[1], Luma([255]));
         }
         m
     }
@@ -476,7 +461,7 @@ mod tests {
         // runs up the stem and along the rim both ways (a T).
         let photo =
             RgbImage::from_fn(100, 100, |x, y| if y >= 61 || (49..=51).contains(&x) && y < 60 { dark } else { wall });
-        let t = centreline_of(100, 100, &[[(50, 10), (50, 60)], [(20, 60), (80, 60)]]);
+        let t = centreline_of(100, 100, &[[[50, 10], [50, 60]], [[20, 60], [80, 60]]]);
         let graph = super::super::graph::build_graph(&t);
         let cut = cut_step_edges(&t, &graph, &photo, &width, 100, &OPTIONS).expect("the rim is cut");
         assert!(cut.get_pixel(50, 30)[0] != 0, "the stem stays");
@@ -489,7 +474,7 @@ mod tests {
             let stem = (29..=31).contains(&x) || (69..=71).contains(&x);
             if stem || (33..=67).contains(&x) && (51..=60).contains(&y) { dark } else { wall }
         });
-        let h = centreline_of(100, 100, &[[(30, 10), (30, 90)], [(70, 10), (70, 90)], [(31, 50), (69, 50)]]);
+        let h = centreline_of(100, 100, &[[[30, 10], [30, 90]], [[70, 10], [70, 90]], [[31, 50], [69, 50]]]);
         let graph = super::super::graph::build_graph(&h);
         let kept = cut_step_edges(&h, &graph, &photo, &width, 100, &OPTIONS).unwrap_or_else(|| h.clone());
         assert_eq!(kept, h, "nothing is cut");

@@ -551,7 +551,7 @@ pub fn assemble_branches(
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::super::graph::build_graph;
     use super::*;
     use crate::pipeline::definitions::{Mask, Point};
@@ -615,7 +615,7 @@ mod tests {
     }
 
     /// The 8-connected pixels from `a` to `b`, both included.
-    fn pixel_line(a: [i32; 2], b: [i32; 2]) -> Vec<[u32; 2]> {
+    pub(in crate::pipeline::skeleton) fn pixel_line(a: [i32; 2], b: [i32; 2]) -> Vec<[u32; 2]> {
         let n = (b[0] - a[0]).abs().max((b[1] - a[1]).abs());
         (0..=n)
             .map(|k| {

@@ -88,14 +88,7 @@ impl Judged {
         ev: &EvidenceOptions,
         allowed: impl Fn(usize) -> bool,
     ) -> Judged {
-        let polylines: Vec<Vec<Point>> = traced
-            .iter()
-            .map(|t| {
-                let points: Vec<Point> =
-                    t.pixels.iter().map(|p| Point::new(f64::from(p[0]), f64::from(p[1]))).collect();
-                simplify::simplify(&simplify::smooth(&points, 2), 1.0)
-            })
-            .collect();
+        let polylines: Vec<Vec<Point>> = traced.iter().map(|t| simplify::polyline(&t.pixels)).collect();
         let length: Vec<f64> = traced.iter().map(|t| graph::path_length(&t.pixels)).collect();
         let mean_width: Vec<f64> = traced.iter().map(|t| hierarchy::mean_width(&t.pixels, width, stride)).collect();
         let mut has_child = vec![false; traced.len()];
@@ -126,8 +119,8 @@ impl Judged {
 }
 
 /// The branches that stay of `traced` (parents before children, `length` along each), given the
-/// evidence's verdict `keep` on each and whether a traced path of branch length grows from each (`has_child`): with
-/// each kept branch's nearest kept ancestor and its order among the kept. Trees of kept branches
+/// evidence's verdict `keep` on each and whether a traced path of branch length grows from each
+/// (`has_child`): with each kept branch's nearest kept ancestor and its order among the kept. Trees of kept branches
 /// shorter than `min_tree_px` in all go (clutter), and so does a path standing alone that
 /// `is_lone_pole` says is a pole: no kept parent, and nothing of branch length growing from it,
 /// directly or through paths that were dropped. A kept branch's parent is always kept.

@@ -21,6 +21,13 @@ pub fn smooth(points: &[Point], half: usize) -> Vec<Point> {
         .collect()
 }
 
+/// A traced pixel path as the branch polyline the evidence judges and the analysis reports:
+/// smoothed over 5 pixels, then simplified to within 1 px.
+pub fn polyline(pixels: &[[u32; 2]]) -> Vec<Point> {
+    let points: Vec<Point> = pixels.iter().map(|p| Point::new(f64::from(p[0]), f64::from(p[1]))).collect();
+    simplify(&smooth(&points, 2), 1.0)
+}
+
 /// The fewest of `points` (first and last kept) such that every dropped point lies within
 /// `tolerance_px` of the simplified line.
 pub fn simplify(points: &[Point], tolerance_px: f64) -> Vec<Point> {
