@@ -1,11 +1,11 @@
 //! Decoding uploads: format sniffing, a pixel limit enforced from the header before any image buffer
 //! is allocated, JPEG/TIFF/WebP EXIF orientation applied, and — when the caller needs less than the
-//! full resolution — JPEG decoding at 1/4 scale in the DCT domain, or at 1/2 scale as the full
-//! decode's 2×2 means.
+//! full resolution — JPEG decoding at 1/2 or 1/4 scale in the DCT domain (module `jpeg_scaled`).
 //!
 //! References: the `image` crate's `ImageDecoder::orientation` and `DynamicImage::apply_orientation`
-//! (`decode()` alone ignores EXIF orientation); EXIF 2.32 §4.6.4 tag 0x0112; scaled IDCT as in
-//! libjpeg's `jidctred.c` (the `jpeg-decoder` crate's `Decoder::scale`).
+//! (`decode()` alone ignores EXIF orientation); EXIF 2.32 §4.6.4 tag 0x0112; ITU-T T.81 for the
+//! scaled decode; for a progressive JPEG at 1/4, libjpeg's `jidctred.c` (the `jpeg-decoder`
+//! crate's `Decoder::scale`).
 
 use std::io::Cursor;
 
@@ -14,6 +14,8 @@ use image::{DynamicImage, GrayImage, ImageDecoder, ImageFormat, ImageReader, Lim
 
 use super::error::PipelineError;
 use super::{Options, OverlayMode, resize};
+
+mod jpeg_scaled;
 
 /// The formats analysed; others are refused with [`PipelineError::UnsupportedFormat`].
 pub const SUPPORTED_FORMATS: [ImageFormat; 5] =
@@ -75,21 +77,22 @@ pub fn decode_image(bytes: &[u8], limits: &DecodeLimits) -> Result<DecodedImage,
 /// `min_long_side_px` matches an area downscale of the full decode up to rounding, for less work
 /// and memory:
 ///
-/// - 1/4 when the longest side is at least four times `min_long_side_px`: in the DCT domain, the
-///   scaled inverse DCT averaging each 4×4 block as it decodes (`jpeg-decoder`; mean difference
-///   0.26 grey levels on a 12 MP photo, see docs/performance.md), a sixteenth of the memory;
-/// - 1/2 when it is at least twice (a 12 MP photo for the 1600-px overlay): the full-size decode
-///   (`image`'s zune-jpeg, AVX2) and then its 2×2 means ([`resize::halve_area`]), before EXIF
-///   orientation is applied (which then turns a quarter of the pixels), so that the analysis and
-///   overlay downscales read a quarter of the pixels and the full-size buffer is freed before the
-///   analysis. A further area downscale of it differs from the full decode's where an output
-///   window splits a 2×2 block (0.22 grey levels on average on a 12 MP photo, as the 1/4 scale's
-///   0.26). The DCT-domain 1/2 decode (`jpeg-decoder`'s scalar 4×4 IDCT and Huffman decoding)
-///   costs more than the full decode and the 2×2 means together (docs/performance.md).
+/// - 1/4 when the longest side is at least four times `min_long_side_px`, a sixteenth of the pixels;
+/// - 1/2 when it is at least twice (a 12 MP photo for the 1600-px overlay), a quarter.
+///
+/// A baseline JPEG is decoded in the DCT domain (module `jpeg_scaled`): each block's 2×2 (4×4) means
+/// straight from its coefficients, the full-size image never made; a progressive one at 1/4 by
+/// `jpeg-decoder`'s scaled IDCT, and otherwise (progressive at 1/2, CMYK, 12-bit …) the full-size
+/// decode (`image`'s zune-jpeg) is halved by 2×2 means ([`resize::halve_area`]), the reference the
+/// DCT-domain decode is tested against. EXIF orientation is applied after the reduction (turning
+/// a quarter or a sixteenth of the pixels). A further area downscale differs from the full
+/// decode's where an output window splits a block, and where the DCT-domain decode repeats
+/// subsampled chroma that the full decode interpolates (a few tenths of a grey level on average;
+/// docs/performance.md).
 ///
 /// 1/8 is not used: with 4:2:0 chroma its colours come from 16×16 blocks (mean difference 1.2 grey
 /// levels when no downscale follows). The result keeps the upload's size in `width`/`height`;
-/// other formats decode at full size, and CMYK and 16-bit JPEGs at full size or 1/2.
+/// other formats decode at full size.
 pub fn decode_image_scaled(
     bytes: &[u8],
     limits: &DecodeLimits,
@@ -101,10 +104,20 @@ pub fn decode_image_scaled(
     check_size(width, height, limits)?;
     let pixels = u64::from(width) * u64::from(height);
     let eighths = (format == ImageFormat::Jpeg).then(|| jpeg_scale_eighths(width, height, min_long_side_px)).flatten();
-    if let Some(QUARTER) = eighths
-        && let Some(decoded) = decode_jpeg_scaled(bytes, pixels, QUARTER)?
-    {
-        return Ok(decoded);
+    if let Some(eighths) = eighths {
+        match jpeg_scaled::decode(bytes, width, height, eighths as usize) {
+            Ok(Some(rgb)) => {
+                let orientation = decoder.orientation().map_err(decode_error)?;
+                return Ok(oriented(rgb, (width, height), orientation));
+            }
+            Ok(None) => {}
+            Err(jpeg_scaled::Corrupt(why)) => return Err(PipelineError::Undecodable(format!("corrupt JPEG: {why}"))),
+        }
+        if eighths == QUARTER
+            && let Some(decoded) = decode_jpeg_scaled(bytes, pixels, QUARTER)?
+        {
+            return Ok(decoded);
+        }
     }
     let mut decoder_limits = Limits::default();
     decoder_limits.max_image_width = Some(width);
@@ -116,15 +129,22 @@ pub fn decode_image_scaled(
     let mut image = DynamicImage::from_decoder(decoder).map_err(decode_error)?;
     let exif = orientation.to_exif();
     if eighths.is_some() {
-        // 1/2 (or a 1/4 left to the full-size path): the 2×2 means, then the orientation.
-        let mut half = DynamicImage::ImageRgb8(resize::halve_area(&image.into_rgb8()));
-        half.apply_orientation(orientation);
-        let (width, height) = if (5..=8).contains(&exif) { (height, width) } else { (width, height) };
-        return Ok(DecodedImage { rgb: half.into_rgb8(), width, height, orientation: exif, format });
+        // A JPEG the DCT-domain decoder leaves (progressive, CMYK, …) at 1/2, or at 1/4 where
+        // `jpeg-decoder` left it too: the 2×2 means of the full decode, then the orientation.
+        return Ok(oriented(resize::halve_area(&image.into_rgb8()), (width, height), orientation));
     }
     image.apply_orientation(orientation);
     let rgb = image.into_rgb8();
     Ok(DecodedImage { width: rgb.width(), height: rgb.height(), rgb, orientation: exif, format })
+}
+
+/// A reduced-scale decode of a JPEG of `full` size (as stored) with `orientation` applied.
+fn oriented(rgb: RgbImage, full: (u32, u32), orientation: Orientation) -> DecodedImage {
+    let mut image = DynamicImage::ImageRgb8(rgb);
+    image.apply_orientation(orientation);
+    let exif = orientation.to_exif();
+    let (width, height) = if (5..=8).contains(&exif) { (full.1, full.0) } else { full };
+    DecodedImage { rgb: image.into_rgb8(), width, height, orientation: exif, format: ImageFormat::Jpeg }
 }
 
 /// What an upload's header says, read without decoding a pixel.
@@ -557,9 +577,12 @@ mod tests {
             let d = decode_image_scaled(&jpeg, &LIMITS, side).unwrap();
             assert_eq!((d.rgb.dimensions(), d.width, d.height), (size, 64, 48), "for {side}");
         }
-        // 1/2 is the full decode's 2×2 means.
+        // 1/2 is the full decode's 2×2 means, up to rounding (the DCT-domain decode's own test
+        // checks every sampling; this image is 4:4:4).
         let half = decode_image_scaled(&jpeg, &LIMITS, 32).unwrap();
-        assert_eq!(half.rgb, resize::halve_area(&full.rgb));
+        let reference = resize::halve_area(&full.rgb);
+        let largest = half.rgb.as_raw().iter().zip(reference.as_raw()).map(|(a, b)| a.abs_diff(*b)).max();
+        assert!(largest <= Some(4), "largest difference {largest:?}");
         // Odd sides round up, as a DCT-scaled decode's do.
         let odd = RgbImage::from_fn(65, 49, |x, y| image::Rgb([(x * 3) as u8, (y * 5) as u8, 90]));
         let mut bytes = Vec::new();
