@@ -594,21 +594,34 @@ const FOUR_WEIGHTS: [i32; 8] = [2896, 2624, 0, -922, 0, 616, 0, -522];
 /// else 1. It is linear in `F`, so the mean of `f` over the pixels of output `j` is
 /// `Σᵤ W[j][u] · F(u)` with `W[j][u]` the mean of the IDCT weights of those pixels (the n×n means
 /// of the 8×8 block are `W · F · Wᵀ`, a line transform down the columns and then along the rows).
-/// The outputs come in mirrored pairs, `j` and `N − 1 − j`, sharing their even and odd sums.
+/// The outputs come in mirrored pairs, `j` and `N − 1 − j`, sharing their even and odd sums. Only
+/// the frequencies below `E` are read (the block's others are zero).
 #[inline(always)]
-fn scaled_line<const N: usize>(f: [i32; 8]) -> [i32; N] {
+fn scaled_line<const N: usize, const E: usize>(f: &[i32; 8]) -> [i32; N] {
     let mut out = [0; N];
     if N == 4 {
         for (j, w) in PAIR_WEIGHTS.iter().enumerate() {
-            let even = w[0] * f[0] + w[2] * f[2] + w[6] * f[6];
-            let odd = w[1] * f[1] + w[3] * f[3] + w[5] * f[5] + w[7] * f[7];
+            let (mut even, mut odd) = (w[0] * f[0], w[1] * f[1]);
+            if E > 2 {
+                even += w[2] * f[2];
+                odd += w[3] * f[3];
+            }
+            if E > 4 {
+                even += w[6] * f[6];
+                odd += w[5] * f[5] + w[7] * f[7];
+            }
             out[j] = even + odd;
             out[N - 1 - j] = even - odd;
         }
     } else {
         let w = &FOUR_WEIGHTS;
-        let even = w[0] * f[0];
-        let odd = w[1] * f[1] + w[3] * f[3] + w[5] * f[5] + w[7] * f[7];
+        let (even, mut odd) = (w[0] * f[0], w[1] * f[1]);
+        if E > 2 {
+            odd += w[3] * f[3];
+        }
+        if E > 4 {
+            odd += w[5] * f[5] + w[7] * f[7];
+        }
         out[0] = even + odd;
         out[N - 1] = even - odd;
     }
@@ -619,25 +632,35 @@ fn scaled_line<const N: usize>(f: [i32; 8]) -> [i32; N] {
 /// level-shifted by 128, rounded and clamped to 0–255.
 #[inline(always)]
 fn write_block<const N: usize>(block: &Block, plane: &mut [u8], at: usize, stride: usize) {
-    if block.extent == 1 {
-        // DC only: W[j][0] is 1/(2√2) for every j, the sample F(0)/8.
-        let value = sample(block.coef[0] << (WEIGHT_BITS + PASS_BITS - 3));
-        for y in 0..N {
-            plane[at + y * stride..][..N].fill(value);
+    match block.extent {
+        1 => {
+            // DC only: W[j][0] is 1/(2√2) for every j, the sample F(0)/8.
+            let value = sample(block.coef[0] << (WEIGHT_BITS + PASS_BITS - 3));
+            for y in 0..N {
+                plane[at + y * stride..][..N].fill(value);
+            }
         }
-        return;
+        2 => write_extent::<N, 2>(block, plane, at, stride),
+        4 => write_extent::<N, 4>(block, plane, at, stride),
+        _ => write_extent::<N, 8>(block, plane, at, stride),
     }
-    // Down the columns: vertical[j][u], output row j, with PASS_BITS fractional bits.
+}
+
+/// [`write_block`] for a block whose coefficients lie in the top-left `E` × `E`.
+#[inline(always)]
+fn write_extent<const N: usize, const E: usize>(block: &Block, plane: &mut [u8], at: usize, stride: usize) {
+    // Down the columns: vertical[j][u], output row j, with PASS_BITS fractional bits (columns from
+    // E on are zero).
     let mut vertical = [[0i32; 8]; N];
-    for u in 0..8 {
-        let column = scaled_line::<N>(std::array::from_fn(|v| block.coef[v * 8 + u]));
+    for u in 0..E {
+        let column = scaled_line::<N, E>(&std::array::from_fn(|v| block.coef[v * 8 + u]));
         for (row, value) in vertical.iter_mut().zip(column) {
             row[u] = (value + (1 << (WEIGHT_BITS - PASS_BITS - 1))) >> (WEIGHT_BITS - PASS_BITS);
         }
     }
     // Then along each output row.
-    for (j, row) in vertical.into_iter().enumerate() {
-        let values = scaled_line::<N>(row);
+    for (j, row) in vertical.iter().enumerate() {
+        let values = scaled_line::<N, E>(row);
         for (dst, &value) in plane[at + j * stride..][..N].iter_mut().zip(&values) {
             *dst = sample(value);
         }
@@ -886,7 +909,8 @@ mod tests {
 
     #[test]
     fn a_scaled_block_is_the_means_of_the_full_inverse_dct() {
-        for (rows, cols) in [(1, 1), (2, 3), (4, 4), (8, 8), (8, 2)] {
+        // Every extent (1, 2, 4, 8) and its shortcuts.
+        for (rows, cols) in [(1, 1), (1, 2), (2, 2), (2, 3), (3, 1), (4, 4), (8, 8), (8, 2)] {
             for seed in 0..20 {
                 let b = block(rows, cols, seed);
                 let full = idct_by_definition(&b.coef);
