@@ -1,6 +1,6 @@
 //! Criterion benchmarks: each stage and the whole request path (decode → analysis → JSON and
 //! overlay PNG) for both presets (`default` is the skeleton model), and `default` with `model=lines`, at 384×512, 1024×768 and
-//! 4000×3000, as pixels per second.
+//! 4000×3000, as pixels per second; and the 12 MP JPEG decoded at full size, 1/2 and 1/4 (`decode/`).
 //!
 //! Run: `cargo bench --bench pipeline` (HTML reports in target/criterion/). The photo is the
 //! `original_image.jpg` fixture resized to each size, so the content stays a real plant.
@@ -160,5 +160,20 @@ fn whole_request(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, stages, whole_request);
+/// The JPEG decodes of a 12 MP photo as the service takes them (issue 18): full size, and at 1/2
+/// (for the 1600-px overlay) and 1/4 (for the 512-px analysis alone) in the DCT domain.
+fn decodes(c: &mut Criterion) {
+    let (w, h) = (4000, 3000);
+    let bytes = jpeg(&photo(w, h));
+    let limits = DecodeLimits { max_pixels: 40_000_000 };
+    let mut group = c.benchmark_group(format!("decode/{w}x{h}"));
+    group.throughput(Throughput::Elements(u64::from(w) * u64::from(h)));
+    group.sample_size(10).measurement_time(Duration::from_secs(5));
+    for (name, side) in [("full", 0), ("half", 1600), ("quarter", 512)] {
+        group.bench_function(name, |b| b.iter(|| decode_image_scaled(black_box(&bytes), &limits, side).unwrap()));
+    }
+    group.finish();
+}
+
+criterion_group!(benches, stages, whole_request, decodes);
 criterion_main!(benches);
