@@ -105,7 +105,7 @@ pub fn decode_image_scaled(
     let pixels = u64::from(width) * u64::from(height);
     let eighths = (format == ImageFormat::Jpeg).then(|| jpeg_scale_eighths(width, height, min_long_side_px)).flatten();
     if let Some(eighths) = eighths {
-        match jpeg_scaled::decode(bytes, width, height, eighths as usize) {
+        match jpeg_scaled::decode(bytes, width, height, eighths) {
             Ok(Some(rgb)) => {
                 let orientation = decoder.orientation().map_err(decode_error)?;
                 return Ok(oriented(rgb, (width, height), orientation));
@@ -254,12 +254,9 @@ fn decode_jpeg_scaled(bytes: &[u8], pixels: u64, eighths: u32) -> Result<Option<
         jpeg_decoder::PixelFormat::L8 => GrayImage::from_raw(w, h, data).map(DynamicImage::ImageLuma8),
         _ => RgbImage::from_raw(w, h, data).map(DynamicImage::ImageRgb8),
     };
-    let mut image = image.ok_or_else(|| PipelineError::Undecodable("truncated JPEG scan".into()))?;
+    let image = image.ok_or_else(|| PipelineError::Undecodable("truncated JPEG scan".into()))?;
     let orientation = decoder.exif_data().and_then(Orientation::from_exif_chunk).unwrap_or(Orientation::NoTransforms);
-    image.apply_orientation(orientation);
-    let exif = orientation.to_exif();
-    let (width, height) = if (5..=8).contains(&exif) { (full_h, full_w) } else { (full_w, full_h) };
-    Ok(Some(DecodedImage { rgb: image.into_rgb8(), width, height, orientation: exif, format: ImageFormat::Jpeg }))
+    Ok(Some(oriented(image.into_rgb8(), (full_w, full_h), orientation)))
 }
 
 /// A decoder's error as the caller's: a read past the end of the bytes is [`PipelineError::Truncated`]

@@ -41,7 +41,7 @@ type Result<T> = std::result::Result<T, Corrupt>;
 
 /// Decodes `bytes` (a whole JPEG, `width` × `height` as its frame header says) at `eighths`/8 scale
 /// (2 or 4), sides rounded up; `Ok(None)` for a coding this decoder leaves to the general one.
-pub fn decode(bytes: &[u8], width: u32, height: u32, eighths: usize) -> Result<Option<RgbImage>> {
+pub fn decode(bytes: &[u8], width: u32, height: u32, eighths: u32) -> Result<Option<RgbImage>> {
     assert!(matches!(eighths, 2 | 4), "eighths must be 2 or 4, was {eighths}");
     let Some(parsed) = parse(bytes)? else { return Ok(None) };
     let frame = &parsed.frame;
@@ -89,11 +89,9 @@ struct Parsed {
     scan_start: usize,
 }
 
-fn u16_at(bytes: &[u8], at: usize) -> Result<usize> {
-    match bytes.get(at..at + 2) {
-        Some(b) => Ok(usize::from(u16::from_be_bytes([b[0], b[1]]))),
-        None => Err(Corrupt("a marker segment runs past the end")),
-    }
+/// The big-endian `u16` at `at` ([`super::u16_be`]), or the error of a segment cut short.
+fn u16_at(bytes: &[u8], at: usize) -> Result<u16> {
+    super::u16_be(bytes, at).ok_or(Corrupt("a marker segment runs past the end"))
 }
 
 /// Walks the markers from SOI to the first scan (T.81 B.2).
@@ -125,7 +123,7 @@ fn parse(bytes: &[u8]) -> Result<Option<Parsed>> {
         if marker == 0xD9 {
             return Err(Corrupt("the image ends before a scan"));
         }
-        let len = u16_at(bytes, pos)?;
+        let len = usize::from(u16_at(bytes, pos)?);
         if len < 2 {
             return Err(Corrupt("a marker segment is shorter than its length field"));
         }
@@ -145,7 +143,7 @@ fn parse(bytes: &[u8]) -> Result<Option<Parsed>> {
             0xC2 | 0xC3 | 0xC5..=0xC7 | 0xC9..=0xCB | 0xCD..=0xCF => return Ok(None),
             0xC4 => parse_huffman(segment, &mut dc, &mut ac)?,
             0xDB => parse_quant(segment, &mut quant, &mut quant_seen)?,
-            0xDD => restart_interval = u16_at(segment, 0)?,
+            0xDD => restart_interval = usize::from(u16_at(segment, 0)?),
             0xEE if segment.starts_with(b"Adobe") => adobe_transform = segment.get(11).copied(),
             0xDA => {
                 let Some(mut frame) = frame else { return Err(Corrupt("a scan before the frame header")) };
@@ -190,7 +188,7 @@ fn parse_frame(s: &[u8]) -> Result<Option<Frame>> {
         }
         components.push(Component { id: spec[0], h, v, quant: usize::from(spec[2]), dc: 0, ac: 0 });
     }
-    Ok(Some(Frame { width: width as u16, height: height as u16, components }))
+    Ok(Some(Frame { width, height, components }))
 }
 
 /// How the components become RGB (as libjpeg decides): one is grey; three are YCbCr unless the
@@ -703,9 +701,9 @@ struct Layout {
 
 impl Layout {
     /// `None` when a component's sampling factor does not divide the largest (a ratio of 3:2).
-    fn new(frame: &Frame, eighths: usize) -> Option<Self> {
+    fn new(frame: &Frame, eighths: u32) -> Option<Self> {
         let (w, h) = (usize::from(frame.width), usize::from(frame.height));
-        let n = eighths;
+        let n = eighths as usize;
         let single = frame.components.len() == 1;
         // A lone component is coded block by block, whatever its sampling factors (A.2.2).
         let factors = |c: &Component| if single { (1, 1) } else { (c.h, c.v) };
@@ -732,8 +730,8 @@ impl Layout {
             mcus_x,
             mcus_y: h.div_ceil(8 * v_max),
             mcu_h: n * v_max,
-            out_w: (w * n).div_ceil(8),
-            out_h: (h * n).div_ceil(8),
+            out_w: super::scaled_side(u32::from(frame.width), eighths) as usize,
+            out_h: super::scaled_side(u32::from(frame.height), eighths) as usize,
         })
     }
 }
@@ -759,9 +757,9 @@ fn decode_scan(bytes: &[u8], parsed: &Parsed, layout: &Layout) -> Result<RgbImag
     let mut bits = BitReader::new(bytes, parsed.scan_start);
     let mut block = Block { coef: [0; 64], extent: 1 };
     let mut rows = RowBuffers::new(layout.out_w);
-    let mut mcu = 0;
     for mcu_y in 0..layout.mcus_y {
         for mcu_x in 0..layout.mcus_x {
+            let mcu = mcu_y * layout.mcus_x + mcu_x;
             if parsed.restart_interval > 0 && mcu > 0 && mcu % parsed.restart_interval == 0 {
                 bits.restart()?;
                 predictors.fill(0);
@@ -780,7 +778,6 @@ fn decode_scan(bytes: &[u8], parsed: &Parsed, layout: &Layout) -> Result<RgbImag
                     }
                 }
             }
-            mcu += 1;
         }
         let first = mcu_y * layout.mcu_h;
         let count = layout.mcu_h.min(layout.out_h - first);
