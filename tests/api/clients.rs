@@ -25,7 +25,11 @@ async fn run(app: &TestApp, program: &str, args: &[&str], key: Option<&str>) -> 
     if let Some(key) = key {
         command.env("PLANTBRANCH_API_KEY", key);
     }
-    let overlay = std::env::temp_dir().join(format!("plantbranch-example-{}.png", std::process::id()));
+    // One file a run: the tests run in parallel, and one's overlay must not be read as another's
+    // error body.
+    static RUNS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let overlay = std::env::temp_dir().join(format!("plantbranch-example-{}-{n}.png", std::process::id()));
     command.env("OVERLAY", &overlay);
     let output = tokio::task::spawn_blocking(move || command.output()).await.unwrap().expect("the example starts");
     let _ = std::fs::remove_file(overlay);
