@@ -289,11 +289,22 @@ pub fn found_polyline(b: &Branch) -> Vec<Point> {
 /// The found branches' centrelines of one analysis of `photo` (none when it fails), and the time
 /// the analysis took. The overlay is switched off.
 pub fn found_polylines(photo: &RgbImage, options: &Options) -> (Result<Vec<Vec<Point>>, String>, Duration) {
+    let (found, time) = found_branches(photo, options);
+    (found.map(|f| f.into_iter().map(|(polyline, _)| polyline).collect()), time)
+}
+
+/// [`found_polylines`] with each branch's order (`None` from the line model, which gives no
+/// hierarchy).
+#[allow(clippy::type_complexity)]
+pub fn found_branches(
+    photo: &RgbImage,
+    options: &Options,
+) -> (Result<Vec<(Vec<Point>, Option<u32>)>, String>, Duration) {
     let options = Options { overlay_mode: OverlayMode::None, ..options.clone() };
     let t = Instant::now();
     let result = pipeline::analyze(photo, &options);
     let time = t.elapsed();
-    (result.map(|a| a.branches.iter().map(found_polyline).collect()).map_err(|e| e.to_string()), time)
+    (result.map(|a| a.branches.iter().map(|b| (found_polyline(b), b.order)).collect()).map_err(|e| e.to_string()), time)
 }
 
 /// Options from `base` then `KEY=VALUE` overrides (`;`-separated in each item); a later value of a

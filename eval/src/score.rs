@@ -21,6 +21,10 @@
 //!   centreline length within the tolerance of a found polyline / all true length, length
 //!   precision = found length within the tolerance of a true centreline / all found length, branch
 //!   recall / precision = one-to-one polyline matches / true / found branches; all micro-averaged.
+//! - **order agreement** (the scene families, whose truth has orders): share of those one-to-one
+//!   matches whose found branch has the true branch's order (0 = stem or trunk, 1 = grows from
+//!   it, …), micro-averaged; the line model gives no orders and agrees on none. It says whether
+//!   the hierarchy starts at the plant's base: a stem traced from a twig's tip is order 1 or more.
 //! - **illumination stability**: share of scenes whose found count at the lowest light level equals
 //!   the found count at the highest (35% and 100% in the standard set). It says nothing of
 //!   correctness: a detector that always finds nothing is perfectly stable.
@@ -145,6 +149,9 @@ pub struct ImageScore {
     /// ([`unmatched_causes`]).
     #[serde(default)]
     pub branches_unmatched: [usize; 3],
+    /// Matched pairs whose found branch has the true branch's order (0 without orders).
+    #[serde(default)]
+    pub orders_agreed: usize,
 }
 
 impl ImageScore {
@@ -157,12 +164,14 @@ impl ImageScore {
     /// Adds the polyline scores of `found` centrelines against `truth` within `tolerance_px`.
     pub fn with_polylines(self, found: &[Vec<Point>], truth: &[TrueBranch], tolerance_px: f64) -> ImageScore {
         let truth: Vec<Vec<Point>> = truth.iter().map(TrueBranch::polyline).collect();
-        self.with_polyline_scores(found, &truth, &truth, tolerance_px)
+        self.with_polyline_scores(found, &truth, &truth, tolerance_px, None)
     }
 
     /// Scores found centrelines against true ones only (no segment matching: `matched` is 0):
     /// counts, recall and branch matches against `scored`, length precision against `woody` (every
-    /// true centreline, scored or not; a superset of `scored`).
+    /// true centreline, scored or not; a superset of `scored`); with `orders` (the found
+    /// branches', `None` where a model gives none, and the scored true branches'), how many
+    /// matched pairs agree on the order.
     pub fn from_polylines(
         scene: usize,
         light: f64,
@@ -170,10 +179,11 @@ impl ImageScore {
         scored: &[Vec<Point>],
         woody: &[Vec<Point>],
         tolerance_px: f64,
+        orders: Option<(&[Option<u32>], &[u32])>,
     ) -> ImageScore {
         let counts =
             ImageScore { scene, light, true_count: scored.len(), found_count: found.len(), ..ImageScore::default() };
-        counts.with_polyline_scores(found, scored, woody, tolerance_px)
+        counts.with_polyline_scores(found, scored, woody, tolerance_px, orders)
     }
 
     fn with_polyline_scores(
@@ -182,12 +192,17 @@ impl ImageScore {
         scored: &[Vec<Point>],
         woody: &[Vec<Point>],
         tolerance_px: f64,
+        orders: Option<(&[Option<u32>], &[u32])>,
     ) -> ImageScore {
         let (recalled_length_px, true_length_px) = near_length(scored, found, tolerance_px);
         let (precise_length_px, found_length_px) = near_length(found, woody, tolerance_px);
         let pairs = match_polylines(found, scored, tolerance_px);
         let branches_unmatched = unmatched_causes(found, scored, tolerance_px, &pairs);
+        let orders_agreed = orders.map_or(0, |(found, truth)| {
+            pairs.iter().filter(|&&(f, t)| found.get(f).copied().flatten() == truth.get(t).copied()).count()
+        });
         ImageScore {
+            orders_agreed,
             true_length_px,
             found_length_px,
             recalled_length_px,
@@ -235,6 +250,9 @@ pub struct Summary {
     /// ([`unmatched_causes`]), totals.
     #[serde(default)]
     pub branches_unmatched: [usize; 3],
+    /// Matched branches whose found order is the true one / matched branches (0 when none is).
+    #[serde(default)]
+    pub order_agreement: f64,
 }
 
 /// Aggregates per-image scores. An empty input gives zeros.
@@ -264,6 +282,7 @@ pub fn summarize(scores: &[ImageScore]) -> Summary {
         branch_recall: ratio(branches_matched, true_total),
         branch_precision: ratio(branches_matched, found_total),
         branches_unmatched: scores.iter().fold([0; 3], |t, s| std::array::from_fn(|k| t[k] + s.branches_unmatched[k])),
+        order_agreement: ratio(scores.iter().map(|s| s.orders_agreed).sum(), branches_matched),
     }
 }
 
@@ -284,4 +303,30 @@ pub fn illumination_stability(scores: &[ImageScore]) -> Option<f64> {
         }
     }
     (compared > 0).then(|| stable as f64 / compared as f64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn line(x: f64) -> Vec<Point> {
+        vec![Point::new(x, 10.0), Point::new(x, 90.0)]
+    }
+
+    #[test]
+    fn order_agreement_counts_the_matched_branches_whose_order_is_the_true_one() {
+        // Three true branches (orders 0, 1, 1); found: the first two with orders 0 and 2, and a
+        // third that matches nothing.
+        let truth = [line(10.0), line(40.0), line(70.0)];
+        let found = [line(10.5), line(40.5), line(200.0)];
+        let orders: (&[Option<u32>], &[u32]) = (&[Some(0), Some(2), Some(1)], &[0, 1, 1]);
+        let s = ImageScore::from_polylines(0, 1.0, &found, &truth, &truth, 6.0, Some(orders));
+        assert_eq!((s.branches_matched, s.orders_agreed), (2, 1));
+        assert_eq!(summarize(&[s]).order_agreement, 0.5);
+        // Without orders (the line model gives none), nothing agrees.
+        let none: (&[Option<u32>], &[u32]) = (&[None, None, None], &[0, 1, 1]);
+        let s = ImageScore::from_polylines(0, 1.0, &found, &truth, &truth, 6.0, Some(none));
+        assert_eq!(s.orders_agreed, 0);
+        assert_eq!(ImageScore::from_polylines(0, 1.0, &found, &truth, &truth, 6.0, None).orders_agreed, 0);
+    }
 }

@@ -19,7 +19,7 @@ use plantbranch_eval::{LIGHT_LEVELS, REPORTING_SEEDS, TUNING_SEEDS, check_tuning
 const SCENES: usize = 2;
 
 /// Floors of one family and model: length recall, length precision, branch recall (all ≥) and
-/// mean absolute count error (≤).
+/// mean absolute count error (≤); the skeleton model's order agreement (≥) separately.
 #[derive(Debug, Clone, Copy)]
 struct Floors {
     length_recall: f64,
@@ -32,9 +32,19 @@ const fn floors(length_recall: f64, length_precision: f64, branch_recall: f64, m
     Floors { length_recall, length_precision, branch_recall, max_mean_abs_count_error: max_err }
 }
 
+/// The skeleton model's order agreement (matched branches whose order is the true one), per
+/// family: measured 0.739 / 0.566 / 0.277 / 0.583 / 0.299 with the base chosen where the side
+/// branches point away from it (0.435 / 0.333 / 0.217 / 0.583 / 0.356 with the widest tip as the
+/// base: a leaf at a twig's tip made the stem a side branch of that twig). The line model gives
+/// no orders.
+const SKELETON_ORDER_FLOORS: [f64; 5] = [0.69, 0.51, 0.22, 0.53, 0.24];
+
 /// `model=skeleton`, `default` preset, per family in [`Family::ALL`] order (measured with the stem-stretch exemption of the colour rule, after 7ea2d02).
 const SKELETON_FLOORS: [Floors; 5] = [
-    // potted: measured 0.895 / 0.839 / 0.958 / 1.83 with the leaf rule (README), 0.897 / 0.806 /
+    // potted: measured 0.892 / 0.854 / 0.958 / 1.50 with the base rule (orchard-sky 0.844 / 1.000 /
+    // 0.711 / 3.50, orchard-row 0.531 / 0.661 / 0.382 / 5.33, vine 0.682 / 0.852 / 0.444 / 3.00,
+    // shrub 0.900 / 0.955 / 0.733 / 2.00; README, hierarchy);
+    // 0.895 / 0.839 / 0.958 / 1.83 with the leaf rule (README), 0.897 / 0.806 /
     // 0.958 / 2.67 before it and since directions at junctions are measured
     // beyond the fork and upright inner stems with branches are not judged by colour (0.771 /
     // 0.889 / 0.750 / 0.17 before: on scene 0 the stem is found whole now, but the piece's base
@@ -87,6 +97,9 @@ fn both_models_stay_above_their_floors_on_every_family() {
                 ),
             ];
             below.extend(checks.iter().filter(|c| !c.1).map(|(name, _, v)| format!("{what}: {name} {v:.3}")));
+            if *model == Model::Skeleton && s.order_agreement < SKELETON_ORDER_FLOORS[f] {
+                below.push(format!("{what}: order agreement {:.3}", s.order_agreement));
+            }
         }
     }
     assert!(below.is_empty(), "past the floors: {below:?}");

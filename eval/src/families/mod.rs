@@ -437,6 +437,7 @@ pub fn evaluate_families(specs: &[FamilySpec], options: &[Options], lights: &[f6
             let scene = FamilyScene::generate(spec);
             let photos = scene.photographs(lights);
             let (scored, woody) = (scene.truth.scored_polylines(), scene.truth.woody_polylines());
+            let scored_orders: Vec<u32> = scene.truth.branches.iter().filter(|b| b.scored).map(|b| b.order).collect();
             let tolerance = tolerance_px(spec.width, spec.height);
             options
                 .iter()
@@ -444,11 +445,20 @@ pub fn evaluate_families(specs: &[FamilySpec], options: &[Options], lights: &[f6
                     photos
                         .iter()
                         .map(|photo| {
-                            let (found, _) = crate::found_polylines(&photo.image, o);
+                            let (found, _) = crate::found_branches(&photo.image, o);
                             let failed = found.is_err();
-                            let found = found.unwrap_or_default();
-                            let score =
-                                ImageScore::from_polylines(position, photo.light, &found, &scored, &woody, tolerance);
+                            let (found, found_orders): (Vec<Vec<Point>>, Vec<Option<u32>>) =
+                                found.unwrap_or_default().into_iter().unzip();
+                            let orders = Some((&found_orders[..], &scored_orders[..]));
+                            let score = ImageScore::from_polylines(
+                                position,
+                                photo.light,
+                                &found,
+                                &scored,
+                                &woody,
+                                tolerance,
+                                orders,
+                            );
                             (score, failed)
                         })
                         .collect()
@@ -471,15 +481,15 @@ pub fn evaluate_families(specs: &[FamilySpec], options: &[Options], lights: &[f6
 /// The header of [`markdown_family_row`]'s table.
 pub const FAMILY_TABLE_HEADER: &str = "| family | options | images | length recall | length precision | branch recall \
      | branch precision | exact count | % detection | mean abs count error | illumination stability | found / true \
-     | unmatched true: missed / split / joined |\n\
-     |---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+     | unmatched true: missed / split / joined | order agreement |\n\
+     |---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
 
 /// One row of the family table.
 pub fn markdown_family_row(family: &str, label: &str, s: &Summary) -> String {
     let stability = s.illumination_stability.map_or_else(|| "n/a".to_string(), |v| format!("{v:.3}"));
     format!(
         "| {family} | {label} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.1} | {:.2} | {stability} | {} / {} \
-         | {} / {} / {} |\n",
+         | {} / {} / {} | {:.3} |\n",
         s.images,
         s.length_recall,
         s.length_precision,
@@ -493,6 +503,7 @@ pub fn markdown_family_row(family: &str, label: &str, s: &Summary) -> String {
         s.branches_unmatched[0],
         s.branches_unmatched[1],
         s.branches_unmatched[2],
+        s.order_agreement,
     )
 }
 

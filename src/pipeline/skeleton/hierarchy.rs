@@ -5,6 +5,22 @@
 //! doi:10.34133/2021/9834256). Two side edges that leave a branch on opposite sides, close
 //! together and in one line, are one branch crossing it (roots over roots, a twig over a twig):
 //! on the real roots' `train/` split that took the mean |count error| from 4.98 to 4.29.
+//!
+//! The base of a piece: a trial walk from each tip; among the longest (at least 0.6 of the
+//! longest) the one from the widest tip. A stem's foot is often not a tip (it meets a pot's rim,
+//! the soil line, a seed) and a leaf blade at a twig's tip is wider than the stem, so that walk
+//! may run from a twig's tip down the stem into its foot. It is then walked back from the junction
+//! it ended at, and that junction is the base when the side branches met point ahead more on the
+//! way back (`Walk::ahead`): branches leave their parent at acute angles pointing away from its
+//! base, whichever way the plant grows (up for shoots, down for roots). The other edges at such a
+//! base grow from the piece's first branch. On the scene families' tuning seeds (12 scenes each,
+//! with the widths below) the share of matched branches whose order is the true one went from
+//! 0.505 / 0.410 / 0.474 / 0.579 to 0.553 / 0.450 / 0.484 / 0.605 (potted 0.566 → 0.775 on
+//! seed 1); README, hierarchy.
+//!
+//! Widths at a junction (the continuation's width term, the crossings') are read where the
+//! directions are, beyond the junction: at the junction itself the distance to the background is
+//! the junction's own, and a fork crowded by leaves reads wide there.
 
 use std::collections::VecDeque;
 
@@ -63,6 +79,23 @@ struct Side {
     direction: (f64, f64),
     width: f64,
     heading: (f64, f64),
+}
+
+/// What [`Walker::walk`] found.
+struct Walk {
+    /// The path's pixels, from the start edge's first.
+    path: Vec<[u32; 2]>,
+    /// Where the branches met along it start (empty for a trial).
+    seeds: Vec<Seed>,
+    /// The last edge walked, and the end it was walked from.
+    last: (usize, bool),
+    /// How far the side edges met point the way the path goes: over every junction passed (and the
+    /// one it ends at), the sum over its unwalked edges of the cosine between the path's heading
+    /// and the edge's direction, each weighted by its length up to `direction_px` (short stubs
+    /// count less). Side branches leave a stem at acute angles pointing away from its base
+    /// (DESIGN.md §5.4), so walked from its base a plant scores high, walked from a tip it meets
+    /// them head-on and scores low.
+    ahead: f64,
 }
 
 /// How many times over its pixels a piece's trial walks (one from each tip, to choose the base)
@@ -170,16 +203,18 @@ impl Walker<'_> {
         forward.into_iter().flatten().chain(backward.into_iter().flatten()).copied()
     }
 
-    /// Direction and mean width of the first `tangent_px + 1` pixels of edge `e` from the end
-    /// where `from_side` says.
+    /// Direction and mean width of edge `e` leaving the end where `from_side` says, both over its
+    /// [`direction_span`](Self::direction_span) (found from the mean width of its first
+    /// `tangent_px + 1` pixels): at the junction itself the distance to the background is the
+    /// junction's, and a fork crowded by leaves or a leaf blade at a stem's apex reads wide there.
     fn head(&self, e: usize, from_side: bool) -> ((f64, f64), f64) {
         let p = &self.graph.edges[e].pixels;
         let n = p.len().min(self.options.tangent_px + 1);
         let run = if from_side { &p[..n] } else { &p[p.len() - n..] };
-        let w = mean_width(run, self.width, self.stride);
-        let (a, b) = self.direction_span(p.len(), w);
+        let (a, b) = self.direction_span(p.len(), mean_width(run, self.width, self.stride));
         let at = |i: usize| if from_side { p[i] } else { p[p.len() - 1 - i] };
-        (direction(at(a), at(b)), w)
+        let span: Vec<[u32; 2]> = (a..=b).map(at).collect();
+        (direction(at(a), at(b)), mean_width(&span, self.width, self.stride))
     }
 
     /// The span (indices from the junction's end) of a path of `len` pixels and width `w` over
@@ -199,18 +234,14 @@ impl Walker<'_> {
 
     /// Follows the most collinear continuation from node `start` along `(e, side)`, marking edges in
     /// `used`, until no edge continues it, [`stop`](Self::stop) says so, or (for a trial) its work
-    /// (pixels walked and edges looked at) reaches `max_work`; returns the path and, when `seeds` is
-    /// asked for, where the edges met at its junctions that were not met before start branches.
-    fn walk(
-        &self,
-        start_edge: (usize, bool),
-        used: &mut impl Marks,
-        seeds: bool,
-        max_work: usize,
-    ) -> (Vec<[u32; 2]>, Vec<Seed>) {
+    /// (pixels walked and edges looked at) reaches `max_work`; returns the path, its last edge,
+    /// how far its side edges point ahead ([`Walk::ahead`]) and, when `seeds` is asked for, where
+    /// the edges met at its junctions that were not met before start branches.
+    fn walk(&self, start_edge: (usize, bool), used: &mut impl Marks, seeds: bool, max_work: usize) -> Walk {
         let (mut e, mut side) = start_edge;
         let mut path: Vec<[u32; 2]> = self.oriented(e, side).collect();
         let mut side_edges = Vec::new();
+        let mut ahead = 0.0;
         used.mark(e);
         let k = self.options.tangent_px;
         let mut work = path.len();
@@ -221,21 +252,28 @@ impl Walker<'_> {
                 break;
             }
             let tail = &path[path.len().saturating_sub(k + 1)..];
-            let here = mean_width(tail, self.width, self.stride);
-            let (near, far) = self.direction_span(path.len(), here);
+            let (near, far) = self.direction_span(path.len(), mean_width(tail, self.width, self.stride));
             let heading = direction(path[path.len() - 1 - far], path[path.len() - 1 - near]);
+            // The path's width where its heading is measured, as `head` measures the edges'.
+            let here = mean_width(&path[path.len() - 1 - far..path.len() - near], self.width, self.stride);
             let mut best: Option<(f64, usize, bool)> = None;
+            let mut cosines: Vec<(usize, f64)> = Vec::new();
             for &(c, c_side) in &self.at[node] {
                 if used.is_used(c) {
                     continue;
                 }
                 let (t, w) = self.head(c, c_side);
-                let turn = (heading.0 * t.0 + heading.1 * t.1).clamp(-1.0, 1.0).acos().to_degrees();
+                let cos = (heading.0 * t.0 + heading.1 * t.1).clamp(-1.0, 1.0);
+                let reach = (self.graph.edges[c].pixels.len() as f64 / self.options.direction_px as f64).min(1.0);
+                cosines.push((c, reach * cos));
+                let turn = cos.acos().to_degrees();
                 let score = turn + self.options.width_weight_deg * (w.max(0.5) / here.max(0.5)).ln().abs();
                 if turn <= self.options.max_turn_deg && best.is_none_or(|(s, _, _)| score < s) {
                     best = Some((score, c, c_side));
                 }
             }
+            ahead +=
+                cosines.iter().filter(|&&(c, _)| best.is_none_or(|(_, b, _)| b != c)).map(|&(_, v)| v).sum::<f64>();
             if seeds {
                 for &(c, c_side) in &self.at[node] {
                     if !used.is_used(c) && !used.is_claimed(c) && best.is_none_or(|(_, b, _)| b != c) {
@@ -253,7 +291,7 @@ impl Walker<'_> {
             (e, side) = (c, c_side);
         }
         let seeds = if seeds { self.pair_crossings(&path, side_edges) } else { Vec::new() };
-        (path, seeds)
+        Walk { path, seeds, last: (e, side), ahead }
     }
 
     /// Pairs the side edges of `path` that are one branch crossing it (see
@@ -468,7 +506,8 @@ pub fn assemble_branches(
             .copied()
             .filter(|&n| graph.nodes[n].kind == NodeKind::Tip && walker.at[n].len() == 1)
             .collect();
-        let start_edge = if tips.is_empty() {
+        // The base: the start edge, and the other edges at the base when it is a junction.
+        let (start_edge, at_base) = if tips.is_empty() {
             let widest = *members
                 .iter()
                 .max_by(|&&a, &&b| {
@@ -476,7 +515,7 @@ pub fn assemble_branches(
                     w(a).total_cmp(&w(b))
                 })
                 .expect("a piece has a node");
-            walker.at[widest][0]
+            (walker.at[widest][0], Vec::new())
         } else {
             // A trial walk from each tip, together at most TRIAL_WALKS times the piece's work (its
             // pixels and edge ends): a plant's piece (tens of tips) is walked whole from every tip,
@@ -487,40 +526,62 @@ pub fn assemble_branches(
                 .map(|&(e, _)| graph.edges[e].pixels.len() + 1)
                 .sum::<usize>();
             let max_work = (piece_work * TRIAL_WALKS / tips.len()).max(2 * options.tangent_px + 1);
-            let trial: Vec<(f64, f64, (usize, bool))> = tips
+            let mut trial_walk = |first: (usize, bool)| {
+                trial_stamp += 1;
+                walker.walk(first, &mut TrialMarks { stamp: &mut stamps, now: trial_stamp }, false, max_work)
+            };
+            let trials: Vec<((usize, bool), Walk)> = tips
                 .iter()
                 .map(|&t| {
                     let first = walker.at[t][0];
-                    trial_stamp += 1;
-                    let mut marks = TrialMarks { stamp: &mut stamps, now: trial_stamp };
-                    let (path, _) = walker.walk(first, &mut marks, false, max_work);
-                    let base = &path[..path.len().min(options.tangent_px * 2 + 1)];
-                    (path_length(&path), mean_width(base, width, stride), first)
+                    (first, trial_walk(first))
                 })
                 .collect();
-            let longest = trial.iter().map(|t| t.0).fold(0.0, f64::max);
-            trial
+            let base_width = |walk: &Walk| {
+                let p = &walk.path;
+                mean_width(&p[..p.len().min(options.tangent_px * 2 + 1)], width, stride)
+            };
+            let longest = trials.iter().map(|(_, t)| path_length(&t.path)).fold(0.0, f64::max);
+            let (first, chosen) = trials
                 .iter()
-                .filter(|t| t.0 >= 0.6 * longest)
-                .max_by(|a, b| a.1.total_cmp(&b.1).then(a.0.total_cmp(&b.0)))
-                .expect("the longest qualifies")
-                .2
+                .filter(|(_, t)| path_length(&t.path) >= 0.6 * longest)
+                .max_by(|(_, a), (_, b)| {
+                    base_width(a).total_cmp(&base_width(b)).then(path_length(&a.path).total_cmp(&path_length(&b.path)))
+                })
+                .expect("the longest qualifies");
+            // Walked from a tip, the path may end at a junction that is the plant's real base: a
+            // stem's foot meets a pot's rim or the soil line there, and a leaf at a twig's tip is
+            // wider than the stem. Walked back from that junction, if its side branches point
+            // ahead of it more than they do on the way in (Walk::ahead), the base is there.
+            let (last, last_side) = chosen.last;
+            let end = walker.far_node(last, last_side);
+            let back = (graph.nodes[end].kind == NodeKind::Junction && !walker.barrier[end])
+                .then(|| trial_walk((last, !last_side)))
+                .filter(|b| path_length(&b.path) >= 0.6 * longest && b.ahead > chosen.ahead);
+            match back {
+                Some(_) => ((last, !last_side), walker.at[end].iter().copied().filter(|&(c, _)| c != last).collect()),
+                None => (*first, Vec::new()),
+            }
         };
         if stop() {
             return None;
         }
         used.claim(start_edge.0);
+        let first_of_piece = out.len();
         let mut queue = VecDeque::from([(Seed::Edge(start_edge), 0u32, None::<usize>)]);
         while let Some((seed, order, parent)) = queue.pop_front() {
             if stop() {
                 return None;
             }
             let (pixels, others) = match seed {
-                Seed::Edge(edge) if !used.is_used(edge.0) => walker.walk(edge, &mut used, true, usize::MAX),
+                Seed::Edge(edge) if !used.is_used(edge.0) => {
+                    let walk = walker.walk(edge, &mut used, true, usize::MAX);
+                    (walk.path, walk.seeds)
+                }
                 Seed::Through { first, second, between } if !used.is_used(first.0) && !used.is_used(second.0) => {
                     // Both halves walked outward from the crossing; the thicker end is the base.
-                    let (one, mut others) = walker.walk(first, &mut used, true, usize::MAX);
-                    let (two, more) = walker.walk(second, &mut used, true, usize::MAX);
+                    let Walk { path: one, seeds: mut others, .. } = walker.walk(first, &mut used, true, usize::MAX);
+                    let Walk { path: two, seeds: more, .. } = walker.walk(second, &mut used, true, usize::MAX);
                     others.extend(more);
                     let end_width = |p: &[[u32; 2]]| mean_width(&p[..p.len().min(o.tangent_px * 2 + 1)], width, stride);
                     let (base_half, tip_half, between) = if end_width(&one) >= end_width(&two) {
@@ -536,7 +597,10 @@ pub fn assemble_branches(
                 Seed::Through { first, second, .. } => {
                     // One half already belongs to another branch: the other starts its own.
                     match [first, second].into_iter().find(|e| !used.is_used(e.0)) {
-                        Some(edge) => walker.walk(edge, &mut used, true, usize::MAX),
+                        Some(edge) => {
+                            let walk = walker.walk(edge, &mut used, true, usize::MAX);
+                            (walk.path, walk.seeds)
+                        }
                         None => continue,
                     }
                 }
@@ -544,6 +608,15 @@ pub fn assemble_branches(
             };
             let index = out.len();
             out.push(TracedBranch { pixels, order, parent });
+            if index == first_of_piece {
+                // A base at a junction: its other edges grow from the piece's first branch.
+                for &(c, c_side) in &at_base {
+                    if !used.is_used(c) && !used.is_claimed(c) {
+                        used.claim(c);
+                        queue.push_back((Seed::Edge((c, c_side)), 1, Some(index)));
+                    }
+                }
+            }
             queue.extend(others.into_iter().map(|o| (o, order + 1, Some(index))));
         }
     }
@@ -612,6 +685,32 @@ pub(super) mod tests {
         let near = HierarchyOptions { direction_px: 6, direction_skip_widths: 0.0, ..OPTIONS };
         let b = assemble_branches(&g, &width, 80, &near, &|| false).unwrap();
         assert_eq!(*b[0].pixels.last().unwrap(), [63, 27], "the stem taken into the side branch");
+    }
+
+    #[test]
+    fn the_base_is_where_the_side_branches_point_away_from_not_the_widest_tip() {
+        // A stem (x = 40) from its foot on a pot's rim (y = 100, x 20..60) up to a leaf blade at
+        // its apex (8 px wide over its top 12 px, the stem 3 px), two side branches leaving it up
+        // and outwards at 45°. The widest tip is the apex, and every trial walk from a tip ends at
+        // the foot (the rim turns by 90° there) or runs along the rim.
+        let mut m = Mask::new(80, 110);
+        let mut put = |line: Vec<[u32; 2]>| line.into_iter().for_each(|p| m.put_pixel(p[0], p[1], image::Luma([255])));
+        put(pixel_line([40, 100], [40, 10]));
+        put(pixel_line([20, 100], [60, 100]));
+        put(pixel_line([40, 70], [60, 50]));
+        put(pixel_line([40, 45], [22, 27]));
+        let width: Vec<f32> = (0..80 * 110).map(|i| if i / 80 < 22 { 8.0 } else { 3.0 }).collect();
+        let g = build_graph(&m);
+        let b = assemble_branches(&g, &width, 80, &OPTIONS, &|| false).unwrap();
+        assert_eq!(b.len(), 5, "{b:?}");
+        assert_eq!((b[0].order, b[0].parent), (0, None));
+        let (base, tip) = (b[0].pixels[0], *b[0].pixels.last().unwrap());
+        assert!(base[0] == 40 && base[1] >= 99 && tip == [40, 10], "from the foot up: {base:?} to {tip:?}");
+        let ends: Vec<([u32; 2], u32, Option<usize>)> =
+            b[1..].iter().map(|t| (*t.pixels.last().unwrap(), t.order, t.parent)).collect();
+        for end in [[60, 50], [22, 27], [20, 100], [60, 100]] {
+            assert!(ends.contains(&(end, 1, Some(0))), "{end:?} grows from the stem: {ends:?}");
+        }
     }
 
     /// The 8-connected pixels from `a` to `b`, both included.
