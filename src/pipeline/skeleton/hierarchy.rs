@@ -13,7 +13,8 @@
 //! it ended at, and that junction is the base when the side branches met point ahead more on the
 //! way back (`Walk::ahead`): branches leave their parent at acute angles pointing away from its
 //! base, whichever way the plant grows (up for shoots, down for roots). The other edges at such a
-//! base grow from the piece's first branch. On the scene families' tuning seeds (12 scenes each,
+//! base grow from the piece's first branch; two of them in one line on either side of it are one
+//! path crossing its foot (a pot's rim, the soil line), paired as along a branch. On the scene families' tuning seeds (12 scenes each,
 //! with the widths below) the share of matched branches whose order is the true one went from
 //! 0.505 / 0.410 / 0.474 / 0.579 to 0.553 / 0.450 / 0.484 / 0.605 (potted 0.566 → 0.775 on
 //! seed 1); README, hierarchy.
@@ -607,16 +608,22 @@ pub fn assemble_branches(
                 Seed::Edge(_) => continue,
             };
             let index = out.len();
-            out.push(TracedBranch { pixels, order, parent });
-            if index == first_of_piece {
-                // A base at a junction: its other edges grow from the piece's first branch.
+            if index == first_of_piece && !at_base.is_empty() {
+                // A base at a junction: its other edges grow from the piece's first branch, and two
+                // of them in one line on either side of it are one path crossing its foot (a pot's
+                // rim, the soil line), as along the branch.
+                let heading = direction(pixels[0], pixels[pixels.len().min(o.direction_px + 1) - 1]);
+                let mut sides: Vec<Side> = Vec::new();
                 for &(c, c_side) in &at_base {
                     if !used.is_used(c) && !used.is_claimed(c) {
                         used.claim(c);
-                        queue.push_back((Seed::Edge((c, c_side)), 1, Some(index)));
+                        let (direction, width) = walker.head(c, c_side);
+                        sides.push(Side { edge: (c, c_side), at: 0, direction, width, heading });
                     }
                 }
+                queue.extend(walker.pair_crossings(&pixels, sides).into_iter().map(|seed| (seed, 1, Some(index))));
             }
+            out.push(TracedBranch { pixels, order, parent });
             queue.extend(others.into_iter().map(|o| (o, order + 1, Some(index))));
         }
     }
@@ -702,15 +709,23 @@ pub(super) mod tests {
         let width: Vec<f32> = (0..80 * 110).map(|i| if i / 80 < 22 { 8.0 } else { 3.0 }).collect();
         let g = build_graph(&m);
         let b = assemble_branches(&g, &width, 80, &OPTIONS, &|| false).unwrap();
-        assert_eq!(b.len(), 5, "{b:?}");
+        assert_eq!(b.len(), 4, "{b:?}");
         assert_eq!((b[0].order, b[0].parent), (0, None));
         let (base, tip) = (b[0].pixels[0], *b[0].pixels.last().unwrap());
         assert!(base[0] == 40 && base[1] >= 99 && tip == [40, 10], "from the foot up: {base:?} to {tip:?}");
         let ends: Vec<([u32; 2], u32, Option<usize>)> =
             b[1..].iter().map(|t| (*t.pixels.last().unwrap(), t.order, t.parent)).collect();
-        for end in [[60, 50], [22, 27], [20, 100], [60, 100]] {
+        for end in [[60, 50], [22, 27]] {
             assert!(ends.contains(&(end, 1, Some(0))), "{end:?} grows from the stem: {ends:?}");
         }
+        // The rim's two halves, in one line on either side of the foot, are one path crossing it.
+        let ends = |t: &TracedBranch| {
+            let mut e = [t.pixels[0], *t.pixels.last().unwrap()];
+            e.sort();
+            e
+        };
+        let rim = b.iter().find(|t| ends(t) == [[20, 100], [60, 100]]).expect("the rim, whole");
+        assert_eq!((rim.order, rim.parent), (1, Some(0)));
     }
 
     /// The 8-connected pixels from `a` to `b`, both included.
