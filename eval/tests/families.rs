@@ -43,7 +43,7 @@ const SKELETON_ORDER_FLOORS: [f64; 5] = [0.69, 0.51, 0.22, 0.53, 0.24];
 const SKELETON_FLOORS: [Floors; 5] = [
     // potted: measured 0.892 / 0.848 / 0.958 / 1.50 with the base rule (orchard-sky 0.844 / 1.000 /
     // 0.711 / 3.50, orchard-row 0.531 / 0.655 / 0.382 / 5.33, vine 0.682 / 0.852 / 0.444 / 3.00,
-    // shrub 0.900 / 0.955 / 0.733 / 2.00; README, hierarchy);
+    // shrub 0.900 / 0.955 / 0.733 / 2.00; README, Accuracy: *Where a plant starts*);
     // 0.895 / 0.839 / 0.958 / 1.83 with the leaf rule (README), 0.897 / 0.806 /
     // 0.958 / 2.67 before it and since directions at junctions are measured
     // beyond the fork and upright inner stems with branches are not judged by colour (0.771 /

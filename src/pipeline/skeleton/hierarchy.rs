@@ -14,10 +14,10 @@
 //! way back (`Walk::ahead`): branches leave their parent at acute angles pointing away from its
 //! base, whichever way the plant grows (up for shoots, down for roots). The other edges at such a
 //! base grow from the piece's first branch; two of them in one line on either side of it are one
-//! path crossing its foot (a pot's rim, the soil line), paired as along a branch. On the scene families' tuning seeds (12 scenes each,
-//! with the widths below) the share of matched branches whose order is the true one went from
-//! 0.505 / 0.410 / 0.474 / 0.579 to 0.553 / 0.450 / 0.484 / 0.605 (potted 0.566 → 0.775 on
-//! seed 1); README, hierarchy.
+//! path crossing its foot (a pot's rim, the soil line), paired as along a branch. On the scene
+//! families' tuning seeds (12 scenes each, with the widths below) the share of matched branches
+//! whose order is the true one went from 0.505 / 0.410 / 0.474 / 0.579 to 0.553 / 0.450 / 0.484 /
+//! 0.605 (potted 0.566 → 0.775 on seed 1); README, Accuracy: *Where a plant starts*.
 //!
 //! Widths at a junction (the continuation's width term, the crossings') are read where the
 //! directions are, beyond the junction: at the junction itself the distance to the background is
@@ -531,24 +531,22 @@ pub fn assemble_branches(
                 trial_stamp += 1;
                 walker.walk(first, &mut TrialMarks { stamp: &mut stamps, now: trial_stamp }, false, max_work)
             };
-            let trials: Vec<((usize, bool), Walk)> = tips
+            // Each tip's first edge, its walk, the walk's length and its base's width.
+            let trials: Vec<((usize, bool), Walk, f64, f64)> = tips
                 .iter()
                 .map(|&t| {
                     let first = walker.at[t][0];
-                    (first, trial_walk(first))
+                    let walk = trial_walk(first);
+                    let base = &walk.path[..walk.path.len().min(options.tangent_px * 2 + 1)];
+                    let (length, base_width) = (path_length(&walk.path), mean_width(base, width, stride));
+                    (first, walk, length, base_width)
                 })
                 .collect();
-            let base_width = |walk: &Walk| {
-                let p = &walk.path;
-                mean_width(&p[..p.len().min(options.tangent_px * 2 + 1)], width, stride)
-            };
-            let longest = trials.iter().map(|(_, t)| path_length(&t.path)).fold(0.0, f64::max);
-            let (first, chosen) = trials
+            let longest = trials.iter().map(|t| t.2).fold(0.0, f64::max);
+            let (first, chosen, _, _) = trials
                 .iter()
-                .filter(|(_, t)| path_length(&t.path) >= 0.6 * longest)
-                .max_by(|(_, a), (_, b)| {
-                    base_width(a).total_cmp(&base_width(b)).then(path_length(&a.path).total_cmp(&path_length(&b.path)))
-                })
+                .filter(|t| t.2 >= 0.6 * longest)
+                .max_by(|a, b| a.3.total_cmp(&b.3).then(a.2.total_cmp(&b.2)))
                 .expect("the longest qualifies");
             // Walked from a tip, the path may end at a junction that is the plant's real base: a
             // stem's foot meets a pot's rim or the soil line there, and a leaf at a twig's tip is
