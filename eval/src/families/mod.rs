@@ -181,6 +181,11 @@ impl FamilyTruth {
         self.branches.iter().filter(|b| b.scored).map(FamilyBranch::points).collect()
     }
 
+    /// The orders of the scored branches, in [`FamilyTruth::scored_polylines`]'s order.
+    pub fn scored_orders(&self) -> Vec<u32> {
+        self.branches.iter().filter(|b| b.scored).map(|b| b.order).collect()
+    }
+
     /// The centrelines of every woody branch.
     pub fn woody_polylines(&self) -> Vec<Vec<Point>> {
         self.branches.iter().map(FamilyBranch::points).collect()
@@ -437,7 +442,7 @@ pub fn evaluate_families(specs: &[FamilySpec], options: &[Options], lights: &[f6
             let scene = FamilyScene::generate(spec);
             let photos = scene.photographs(lights);
             let (scored, woody) = (scene.truth.scored_polylines(), scene.truth.woody_polylines());
-            let scored_orders: Vec<u32> = scene.truth.branches.iter().filter(|b| b.scored).map(|b| b.order).collect();
+            let scored_orders = scene.truth.scored_orders();
             let tolerance = tolerance_px(spec.width, spec.height);
             options
                 .iter()

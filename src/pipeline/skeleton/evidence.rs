@@ -348,6 +348,7 @@ fn sample(points: &[Point], step_px: f64) -> Vec<Point> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::pipeline::skeleton::hierarchy::tests::centreline_of;
 
     const OPTIONS: EvidenceOptions = EvidenceOptions {
         straight_share: 0.02,
@@ -441,15 +442,6 @@ mod tests {
         let from_top = [Point::new(100.0, 0.0), Point::new(100.0, 150.0)];
         assert!(is_pale_ridge(&from_top, &paper, 5.0));
         assert!(is_man_made(&from_top, &paper, 5.0, false, &OPTIONS), "a pale stripe entering from the border");
-    }
-
-    /// A `w × h` one-pixel centreline of the straight runs `runs` (`hierarchy`'s test lines).
-    fn centreline_of(w: u32, h: u32, runs: &[[[i32; 2]; 2]]) -> Mask {
-        let mut m = Mask::new(w, h);
-        for p in runs.iter().flat_map(|&[a, b]| super::super::hierarchy::tests::pixel_line(a, b)) {
-            m.put_pixel(p[0], p[1], Luma([255]));
-        }
-        m
     }
 
     #[test]

@@ -214,8 +214,8 @@ impl Walker<'_> {
         let run = if from_side { &p[..n] } else { &p[p.len() - n..] };
         let (a, b) = self.direction_span(p.len(), mean_width(run, self.width, self.stride));
         let at = |i: usize| if from_side { p[i] } else { p[p.len() - 1 - i] };
-        let span: Vec<[u32; 2]> = (a..=b).map(at).collect();
-        (direction(at(a), at(b)), mean_width(&span, self.width, self.stride))
+        let span = if from_side { &p[a..=b] } else { &p[p.len() - 1 - b..=p.len() - 1 - a] };
+        (direction(at(a), at(b)), mean_width(span, self.width, self.stride))
     }
 
     /// The span (indices from the junction's end) of a path of `len` pixels and width `w` over
@@ -257,8 +257,9 @@ impl Walker<'_> {
             let heading = direction(path[path.len() - 1 - far], path[path.len() - 1 - near]);
             // The path's width where its heading is measured, as `head` measures the edges'.
             let here = mean_width(&path[path.len() - 1 - far..path.len() - near], self.width, self.stride);
-            let mut best: Option<(f64, usize, bool)> = None;
-            let mut cosines: Vec<(usize, f64)> = Vec::new();
+            // The best continuation: its score, edge, side, and its share of `ahead`.
+            let mut best: Option<(f64, usize, bool, f64)> = None;
+            let mut pointing = 0.0;
             for &(c, c_side) in &self.at[node] {
                 if used.is_used(c) {
                     continue;
@@ -266,25 +267,25 @@ impl Walker<'_> {
                 let (t, w) = self.head(c, c_side);
                 let cos = (heading.0 * t.0 + heading.1 * t.1).clamp(-1.0, 1.0);
                 let reach = (self.graph.edges[c].pixels.len() as f64 / self.options.direction_px as f64).min(1.0);
-                cosines.push((c, reach * cos));
+                pointing += reach * cos;
                 let turn = cos.acos().to_degrees();
                 let score = turn + self.options.width_weight_deg * (w.max(0.5) / here.max(0.5)).ln().abs();
-                if turn <= self.options.max_turn_deg && best.is_none_or(|(s, _, _)| score < s) {
-                    best = Some((score, c, c_side));
+                if turn <= self.options.max_turn_deg && best.is_none_or(|(s, ..)| score < s) {
+                    best = Some((score, c, c_side, reach * cos));
                 }
             }
-            ahead +=
-                cosines.iter().filter(|&&(c, _)| best.is_none_or(|(_, b, _)| b != c)).map(|&(_, v)| v).sum::<f64>();
+            // The edges not walked on are the side edges.
+            ahead += pointing - best.map_or(0.0, |b| b.3);
             if seeds {
                 for &(c, c_side) in &self.at[node] {
-                    if !used.is_used(c) && !used.is_claimed(c) && best.is_none_or(|(_, b, _)| b != c) {
+                    if !used.is_used(c) && !used.is_claimed(c) && best.is_none_or(|(_, b, ..)| b != c) {
                         used.claim(c);
                         let (direction, width) = self.head(c, c_side);
                         side_edges.push(Side { edge: (c, c_side), at: path.len() - 1, direction, width, heading });
                     }
                 }
             }
-            let Some((_, c, c_side)) = best else { break };
+            let Some((_, c, c_side, _)) = best else { break };
             used.mark(c);
             // The edge's first pixel is a pixel of the junction; so is the path's last.
             path.extend(self.oriented(c, c_side).skip(1));
@@ -673,12 +674,11 @@ pub(super) mod tests {
         // A stem 3 px wide (6 px at the bottom) up to a fork at (40, 60); beyond it the thinned
         // centreline first bends 5 px up and to the left into the fork, then goes straight up
         // (x = 35); a side branch leaves the fork at 35° from the vertical.
-        let mut m = Mask::new(80, 110);
-        let mut put = |line: Vec<[u32; 2]>| line.into_iter().for_each(|p| m.put_pixel(p[0], p[1], image::Luma([255])));
-        put(pixel_line([40, 100], [40, 60]));
-        put(pixel_line([40, 60], [35, 55]));
-        put(pixel_line([35, 55], [35, 10]));
-        put(pixel_line([40, 60], [63, 27]));
+        let m = centreline_of(
+            80,
+            110,
+            &[[[40, 100], [40, 60]], [[40, 60], [35, 55]], [[35, 55], [35, 10]], [[40, 60], [63, 27]]],
+        );
         let width: Vec<f32> = (0..80 * 110).map(|i| if i / 80 > 80 { 6.0 } else { 3.0 }).collect();
         let g = build_graph(&m);
         let b = assemble_branches(&g, &width, 80, &OPTIONS, &|| false).unwrap();
@@ -698,12 +698,11 @@ pub(super) mod tests {
         // its apex (8 px wide over its top 12 px, the stem 3 px), two side branches leaving it up
         // and outwards at 45°. The widest tip is the apex, and every trial walk from a tip ends at
         // the foot (the rim turns by 90° there) or runs along the rim.
-        let mut m = Mask::new(80, 110);
-        let mut put = |line: Vec<[u32; 2]>| line.into_iter().for_each(|p| m.put_pixel(p[0], p[1], image::Luma([255])));
-        put(pixel_line([40, 100], [40, 10]));
-        put(pixel_line([20, 100], [60, 100]));
-        put(pixel_line([40, 70], [60, 50]));
-        put(pixel_line([40, 45], [22, 27]));
+        let m = centreline_of(
+            80,
+            110,
+            &[[[40, 100], [40, 10]], [[20, 100], [60, 100]], [[40, 70], [60, 50]], [[40, 45], [22, 27]]],
+        );
         let width: Vec<f32> = (0..80 * 110).map(|i| if i / 80 < 22 { 8.0 } else { 3.0 }).collect();
         let g = build_graph(&m);
         let b = assemble_branches(&g, &width, 80, &OPTIONS, &|| false).unwrap();
@@ -724,6 +723,15 @@ pub(super) mod tests {
         };
         let rim = b.iter().find(|t| ends(t) == [[20, 100], [60, 100]]).expect("the rim, whole");
         assert_eq!((rim.order, rim.parent), (1, Some(0)));
+    }
+
+    /// A `w × h` one-pixel centreline of the straight runs `runs` ([`pixel_line`]).
+    pub(in crate::pipeline::skeleton) fn centreline_of(w: u32, h: u32, runs: &[[[i32; 2]; 2]]) -> Mask {
+        let mut m = Mask::new(w, h);
+        for p in runs.iter().flat_map(|&[a, b]| pixel_line(a, b)) {
+            m.put_pixel(p[0], p[1], image::Luma([255]));
+        }
+        m
     }
 
     /// The 8-connected pixels from `a` to `b`, both included.
