@@ -8,7 +8,7 @@ use plantbranch::pipeline::skeleton::SkeletonOptions;
 
 /// Every tunable: its name and how a value is written into [`SkeletonOptions`].
 type Setter = fn(&mut SkeletonOptions, f64);
-const TUNABLES: [(&str, Setter); 28] = [
+const TUNABLES: [(&str, Setter); 29] = [
     ("skeleton.centreline.low_ratio", |s, v| s.centreline.low_ratio = v as f32),
     ("skeleton.centreline.min_hole_px", |s, v| s.centreline.min_hole_px = v),
     ("skeleton.centreline.max_hole_px", |s, v| s.centreline.max_hole_px = v),
@@ -37,6 +37,7 @@ const TUNABLES: [(&str, Setter); 28] = [
     ("skeleton.evidence.max_edge_share", |s, v| s.evidence.max_edge_share = v),
     ("skeleton.evidence.cut_edge_share", |s, v| s.evidence.cut_edge_share = v),
     ("skeleton.evidence.lone_pole_px", |s, v| s.evidence.lone_pole_px = v),
+    ("skeleton.evidence.ridge_prefix_px", |s, v| s.evidence.ridge_prefix_px = v),
 ];
 
 /// Every tunable's name, for error messages.

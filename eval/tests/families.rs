@@ -36,14 +36,20 @@ const fn floors(length_recall: f64, length_precision: f64, branch_recall: f64, m
 /// family: measured 0.739 / 0.566 / 0.277 / 0.583 / 0.299 with the base chosen where the side
 /// branches point away from it (0.435 / 0.333 / 0.217 / 0.583 / 0.356 with the widest tip as the
 /// base: a leaf at a twig's tip made the stem a side branch of that twig). The line model gives
-/// no orders.
-const SKELETON_ORDER_FLOORS: [f64; 5] = [0.69, 0.51, 0.22, 0.53, 0.24];
+/// no orders. Orchard-row 0.277 → 0.208 with a path's ridge kept before it runs onto a step edge
+/// (`EvidenceOptions::ridge_prefix_px`; README, Accuracy: *Wood before an outline*): on these two
+/// scenes (six photos) a few more matched twigs hang from a kept prefix one order deeper; over
+/// the reporting seed's 12 orchard-row scenes 0.438 → 0.425, on the tuning seeds all-family
+/// order agreement moved −0.018 to +0.010.
+const SKELETON_ORDER_FLOORS: [f64; 5] = [0.69, 0.51, 0.16, 0.53, 0.24];
 
 /// `model=skeleton`, `default` preset, per family in [`Family::ALL`] order (measured with the stem-stretch exemption of the colour rule, after 7ea2d02).
 const SKELETON_FLOORS: [Floors; 5] = [
-    // potted: measured 0.892 / 0.848 / 0.958 / 1.50 with the base rule (orchard-sky 0.844 / 1.000 /
-    // 0.711 / 3.50, orchard-row 0.531 / 0.655 / 0.382 / 5.33, vine 0.682 / 0.852 / 0.444 / 3.00,
-    // shrub 0.900 / 0.955 / 0.733 / 2.00; README, Accuracy: *Where a plant starts*);
+    // potted: measured 0.892 / 0.848 / 0.958 / 1.50 with the ridge prefixes (orchard-sky 0.844 /
+    // 1.000 / 0.711 / 3.50, orchard-row 0.546 / 0.646 / 0.390 / 5.50, vine 0.718 / 0.859 / 0.481 /
+    // 3.50, shrub 0.900 / 0.955 / 0.733 / 2.00; README, Accuracy: *Wood before an outline*);
+    // the same with the base rule but orchard-row 0.531 / 0.655 / 0.382 / 5.33 and vine 0.682 /
+    // 0.852 / 0.444 / 3.00 (README, Accuracy: *Where a plant starts*);
     // 0.895 / 0.839 / 0.958 / 1.83 with the leaf rule (README), 0.897 / 0.806 /
     // 0.958 / 2.67 before it and since directions at junctions are measured
     // beyond the fork and upright inner stems with branches are not judged by colour (0.771 /

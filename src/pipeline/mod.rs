@@ -185,6 +185,7 @@ pub const SKELETON_OPTIONS: SkeletonOptions = SkeletonOptions {
         max_edge_share: 0.5,
         cut_edge_share: 1.0,
         lone_pole_px: 100.0,
+        ridge_prefix_px: 15.0,
     },
 };
 

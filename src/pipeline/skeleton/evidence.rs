@@ -79,6 +79,10 @@ pub struct EvidenceOptions {
     /// A path standing alone that is at least this long, enters from the border and is straight is
     /// a pole ([`is_lone_pole`]); infinity keeps every path.
     pub lone_pole_px: f64,
+    /// A path dropped as a step edge ([`is_edge`]) whose part from its base to where it leaves the
+    /// ridge ([`ridge_prefix`]) is at least this long (and `min_branch_px`, and `min_aspect` of its
+    /// widths) is cut there, the two parts judged apart; infinity judges every path whole.
+    pub ridge_prefix_px: f64,
 }
 
 /// Largest distance of `points` from the chord `points[0]`–last, pixels.
@@ -189,8 +193,51 @@ pub fn is_edge(points: &[Point], photo: &RgbImage, width_px: f64, options: &Evid
 /// a step edge; `None` when there are none.
 fn edge_share(points: &[Point], photo: &RgbImage, width_px: f64) -> Option<f64> {
     let sections = cross_sections(points, photo, width_px);
-    let edge = sections.iter().filter(|&&[l, c, r]| (l - r).abs() > (c - (l + r) / 2.0).abs()).count();
+    let edge = sections.iter().filter(|&&section| is_edge_section(section)).count();
     (!sections.is_empty()).then(|| edge as f64 / sections.len() as f64)
+}
+
+/// Where a path that [`is_edge`] drops stops being a ridge: the pixel index, counted from its base
+/// (`pixels`, `width_px` wide in the analysed `photo`), that ends the prefix in which ridge
+/// cross-sections most outweigh edge-like ones (each ridge section counts `max_edge_share`, each
+/// edge-like one `1 − max_edge_share`, so the prefix is at most `max_edge_share` edge-like and
+/// what follows more). `None` when that prefix is shorter than `min_px` or the path is not an
+/// edge. A shoot that runs into a leaf and round its outline, a root that ends along a case's
+/// edge: the part before is wood, and dropped as a whole it goes with the outline. The
+/// cross-sections are [`is_edge`]'s, read every 2 px along the pixels, each across the chord of
+/// the pixels 3 before and 3 after it.
+pub fn ridge_prefix(
+    pixels: &[[u32; 2]],
+    photo: &RgbImage,
+    width_px: f64,
+    min_px: f64,
+    options: &EvidenceOptions,
+) -> Option<usize> {
+    let m = options.max_edge_share;
+    if m >= 1.0 || pixels.len() < 8 {
+        return None;
+    }
+    let side = width_px.max(2.0);
+    let at = |i: usize| Point::new(f64::from(pixels[i][0]), f64::from(pixels[i][1]));
+    const HALF: usize = 3;
+    let (mut score, mut best, mut best_at, mut edges, mut sections) = (0.0f64, 0.0f64, 0usize, 0usize, 0usize);
+    for i in (0..pixels.len()).step_by(2) {
+        let (a, b) = (at(i.saturating_sub(HALF)), at((i + HALF).min(pixels.len() - 1)));
+        let length = a.distance(b);
+        if length < 1e-9 {
+            continue;
+        }
+        let normal = (-(b.y - a.y) / length, (b.x - a.x) / length);
+        let edge = is_edge_section(cross_section(photo, at(i), normal, side));
+        sections += 1;
+        edges += usize::from(edge);
+        score += if edge { -(1.0 - m) } else { m };
+        if score > best {
+            (best, best_at) = (score, i);
+        }
+    }
+    let edge_like = sections > 0 && edges as f64 > m * sections as f64;
+    (edge_like && best_at > 0 && path_length(&pixels[..=best_at]) >= min_px).then_some(best_at + 1)
 }
 
 /// [`cut_step_edges`] leaves this many pixels of a cut edge at each of its ends: the fork it left
@@ -291,9 +338,6 @@ pub fn is_pale_ridge(points: &[Point], photo: &RgbImage, width_px: f64) -> bool 
 /// on either side `max(width_px, 2)` px out (each side the mean of that sample and one a pixel
 /// further).
 fn cross_sections(points: &[Point], photo: &RgbImage, width_px: f64) -> Vec<[f64; 3]> {
-    let (w, h) = (f64::from(photo.width()) - 1.0, f64::from(photo.height()) - 1.0);
-    let luma =
-        |x: f64, y: f64| gray::luma(photo.get_pixel(x.round().clamp(0.0, w) as u32, y.round().clamp(0.0, h) as u32).0);
     let side = width_px.max(2.0);
     let mut out = Vec::new();
     for seg in points.windows(2) {
@@ -302,20 +346,36 @@ fn cross_sections(points: &[Point], photo: &RgbImage, width_px: f64) -> Vec<[f64
         if length < 1e-9 {
             continue;
         }
-        let (nx, ny) = (-(b.y - a.y) / length, (b.x - a.x) / length);
+        let normal = (-(b.y - a.y) / length, (b.x - a.x) / length);
         let n = (length / 2.0).ceil() as usize;
         for k in 0..n {
             let t = (k as f64 + 0.5) / n as f64;
-            let (x, y) = (a.x + (b.x - a.x) * t, a.y + (b.y - a.y) * t);
-            let at = |sign: f64| {
-                (luma(x + sign * nx * side, y + sign * ny * side)
-                    + luma(x + sign * nx * (side + 1.0), y + sign * ny * (side + 1.0)))
-                    / 2.0
-            };
-            out.push([at(-1.0), luma(x, y), at(1.0)]);
+            let centre = Point::new(a.x + (b.x - a.x) * t, a.y + (b.y - a.y) * t);
+            out.push(cross_section(photo, centre, normal, side));
         }
     }
     out
+}
+
+/// The luminance `[left, centre, right]` across `centre` along the unit `normal`: at the centre
+/// and `side` px out on either side (each side the mean of that sample and one a pixel further).
+fn cross_section(photo: &RgbImage, centre: Point, (nx, ny): (f64, f64), side: f64) -> [f64; 3] {
+    let (w, h) = (f64::from(photo.width()) - 1.0, f64::from(photo.height()) - 1.0);
+    let luma =
+        |x: f64, y: f64| gray::luma(photo.get_pixel(x.round().clamp(0.0, w) as u32, y.round().clamp(0.0, h) as u32).0);
+    let (x, y) = (centre.x, centre.y);
+    let at = |sign: f64| {
+        (luma(x + sign * nx * side, y + sign * ny * side)
+            + luma(x + sign * nx * (side + 1.0), y + sign * ny * (side + 1.0)))
+            / 2.0
+    };
+    [at(-1.0), luma(x, y), at(1.0)]
+}
+
+/// Whether a cross-section lies on a step edge: its two sides differ more than its centre differs
+/// from their mean.
+fn is_edge_section([l, c, r]: [f64; 3]) -> bool {
+    (l - r).abs() > (c - (l + r) / 2.0).abs()
 }
 
 /// The share of `samples` whose pixel in `photo` is plant-coloured.
@@ -346,7 +406,7 @@ fn sample(points: &[Point], step_px: f64) -> Vec<Point> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use crate::pipeline::skeleton::hierarchy::tests::centreline_of;
 
@@ -363,6 +423,7 @@ mod tests {
         max_edge_share: 0.5,
         cut_edge_share: 0.85,
         lone_pole_px: 100.0,
+        ridge_prefix_px: 15.0,
     };
 
     #[test]
@@ -470,6 +531,33 @@ mod tests {
         let graph = super::super::graph::build_graph(&h);
         let kept = cut_step_edges(&h, &graph, &photo, &width, 100, &OPTIONS).unwrap_or_else(|| h.clone());
         assert_eq!(kept, h, "nothing is cut");
+    }
+
+    /// A light wall (200 × 160) with a 3-px dark shoot at x = 99..=101 from y = 140 up to y = 100,
+    /// where it meets a dark leaf (x < 100, y < 100) and its centreline runs on up the leaf's edge to
+    /// y = 50 (shorter than `man_made_px`: not a straight pole).
+    pub(in crate::pipeline::skeleton) fn shoot_into_a_leaf() -> (RgbImage, Vec<[u32; 2]>) {
+        let photo = RgbImage::from_fn(200, 160, |x, y| {
+            let dark = (y < 100 && x < 100) || (y >= 100 && (99..=101).contains(&x));
+            if dark { image::Rgb([40, 60, 30]) } else { image::Rgb([220, 220, 215]) }
+        });
+        (photo, (50..=140).rev().map(|y| [100, y]).collect())
+    }
+
+    #[test]
+    fn a_shoot_that_runs_on_along_a_leaf_s_edge_is_a_ridge_up_to_the_leaf() {
+        let (photo, pixels) = shoot_into_a_leaf();
+        let points: Vec<Point> = pixels.iter().map(|p| Point::new(f64::from(p[0]), f64::from(p[1]))).collect();
+        assert!(is_edge(&points, &photo, 3.0, &OPTIONS), "judged whole, the shoot goes with the outline");
+        let end = ridge_prefix(&pixels, &photo, 3.0, 15.0, &OPTIONS).expect("a ridge before the leaf");
+        // The shoot is pixels 0..=40 (y 140..=100); the sections read 3 px out on either side.
+        let y = pixels[end - 1][1];
+        assert!((96..=104).contains(&y), "cut at y = {y}");
+        assert!(is_edge(&points[end..], &photo, 3.0, &OPTIONS) && !is_edge(&points[..end], &photo, 3.0, &OPTIONS));
+        // Too short a prefix, a path that is a ridge all along, and the rule off: no cut.
+        assert_eq!(ridge_prefix(&pixels, &photo, 3.0, 60.0, &OPTIONS), None);
+        assert_eq!(ridge_prefix(&pixels[..60], &photo, 3.0, 15.0, &OPTIONS), None);
+        assert_eq!(ridge_prefix(&pixels, &photo, 3.0, 15.0, &EvidenceOptions { max_edge_share: 1.0, ..OPTIONS }), None);
     }
 
     #[test]

@@ -388,12 +388,10 @@ fn sharpest_corner(pixels: &[[u32; 2]], k: usize, max_bend_deg: f64) -> Option<u
 }
 
 /// `branches` (parents before children) with every path that folds back on itself
-/// ([`HierarchyOptions::max_bend_deg`]) cut at its sharpest corner, again until none does: the
-/// part beyond the corner becomes a branch of its own, growing from the part before it, right
-/// after it in the list, and the children that leave the path beyond the corner grow from it.
-/// Returned with the index in `branches` each piece comes from; `None` when no path folds back.
-/// Two branches that meet at a base the vesselness did not see (a white trunk under dark
-/// scaffolds, a trunk hidden by a leaf) are traced as one path with a V in it.
+/// ([`HierarchyOptions::max_bend_deg`]) cut at its sharpest corner, again until none does
+/// ([`split_paths`]); `None` when no path folds back. Two branches that meet at a base the
+/// vesselness did not see (a white trunk under dark scaffolds, a trunk hidden by a leaf) are traced
+/// as one path with a V in it.
 pub fn split_at_corners(
     branches: &[TracedBranch],
     options: &HierarchyOptions,
@@ -404,6 +402,18 @@ pub fn split_at_corners(
     {
         return None;
     }
+    Some(split_paths(branches, |_, rest| sharpest_corner(rest, k, options.max_bend_deg)))
+}
+
+/// `branches` (parents before children) with each path cut where `cut(index, rest)` says, asked
+/// of the path's pixels and then of what is left beyond each cut until it says `None`: the part
+/// beyond a cut (`rest[i..]`) becomes a branch of its own, growing from the part before it, right
+/// after it in the list, and the children that leave the path beyond the cut grow from it.
+/// Returned with the index in `branches` each piece comes from.
+pub fn split_paths(
+    branches: &[TracedBranch],
+    mut cut: impl FnMut(usize, &[[u32; 2]]) -> Option<usize>,
+) -> (Vec<TracedBranch>, Vec<usize>) {
     let mut origin = Vec::with_capacity(branches.len());
     let mut out: Vec<TracedBranch> = Vec::with_capacity(branches.len());
     // Where each input branch went: its pieces in `out`, each with the pixels it holds.
@@ -423,7 +433,7 @@ pub fn split_at_corners(
         let mut rest = b.pixels.clone();
         let mut piece_parent = parent;
         let mut piece_order = order;
-        while let Some(i) = sharpest_corner(&rest, k, options.max_bend_deg) {
+        while let Some(i) = cut(index, &rest).filter(|&i| i > 0 && i < rest.len()) {
             let tail = rest.split_off(i);
             out.push(TracedBranch { pixels: rest, order: piece_order, parent: piece_parent });
             pieces.push(out.len() - 1);
@@ -436,7 +446,7 @@ pub fn split_at_corners(
         origin.resize(out.len(), index);
         pieces_of.push(pieces);
     }
-    Some((out, origin))
+    (out, origin)
 }
 
 /// The branches of every connected piece of `graph`, parents before children. `width` is the

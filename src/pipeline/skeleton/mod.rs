@@ -5,7 +5,8 @@
 //! thinning, local width) → [`graph`] (tips, junctions and paths; spurs pruned, gaps bridged) →
 //! [`hierarchy`] (a base per piece, the continuation rule at forks, order and parent, paths cut
 //! where they fold back) → [`simplify`] (polylines) → [`evidence`] (what is straight and man-made,
-//! or too small, is not a branch; a cut path is judged whole too). [`trace_branches`] runs them in
+//! or too small, is not a branch; a path that runs from a ridge onto a step edge is cut there; a
+//! path cut at a corner is judged whole too). [`trace_branches`] runs them in
 //! order.
 
 pub mod centreline;
@@ -60,6 +61,7 @@ impl SkeletonOptions {
         o.evidence.min_tree_px = px(o.evidence.min_tree_px);
         o.evidence.leaf_width_px = px(o.evidence.leaf_width_px);
         o.evidence.lone_pole_px = px(o.evidence.lone_pole_px);
+        o.evidence.ridge_prefix_px = px(o.evidence.ridge_prefix_px);
         o
     }
 }
@@ -168,6 +170,40 @@ fn kept_hierarchy(
     (keep, parent, order)
 }
 
+/// `traced` with each path that only the step-edge rule drops ([`evidence::is_edge`]: long
+/// enough, not man-made) cut where it stops being a ridge ([`evidence::ridge_prefix`]) when what
+/// lies before is at least `ridge_prefix_px` long (and the length rules' minimum): the tail grows
+/// from the part before it, and both are judged on their own. A cane running up into a vine's
+/// leaves and round a leaf's outline, a side branch ending in a blade's edge, a root along a case's
+/// edge: judged whole, the wood went with the outline.
+fn trim_edge_tails(
+    traced: Vec<hierarchy::TracedBranch>,
+    photo: &RgbImage,
+    width: &[f32],
+    stride: usize,
+    ev: &EvidenceOptions,
+) -> Vec<hierarchy::TracedBranch> {
+    if ev.ridge_prefix_px.is_infinite() || ev.max_edge_share >= 1.0 {
+        return traced;
+    }
+    let judged = Judged::new(&traced, photo, width, stride, ev, |_| true);
+    let cuts: Vec<Option<usize>> = (0..traced.len())
+        .map(|k| {
+            let w = judged.mean_width[k];
+            let only_edge = !judged.keep[k]
+                && judged.length[k] >= ev.min_branch_px.max(ev.min_aspect * w)
+                && !evidence::is_man_made(&judged.polylines[k], photo, w, judged.has_child[k], ev);
+            let min_px = ev.ridge_prefix_px.max(ev.min_branch_px).max(ev.min_aspect * w);
+            if only_edge { evidence::ridge_prefix(&traced[k].pixels, photo, w, min_px, ev) } else { None }
+        })
+        .collect();
+    if cuts.iter().all(Option::is_none) {
+        return traced;
+    }
+    let mut asked = vec![false; traced.len()];
+    hierarchy::split_paths(&traced, |k, _| if std::mem::replace(&mut asked[k], true) { None } else { cuts[k] }).0
+}
+
 /// Counts over the traced structure (DESIGN.md §4a `structure`, less what the branches give).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct StructureCounts {
@@ -229,6 +265,7 @@ pub fn trace_branches(
     let traced = hierarchy::assemble_branches(&graph, &width, stride, &options.hierarchy, stop)
         .ok_or(PipelineError::Cancelled)?;
     let ev = &options.evidence;
+    let traced = trim_edge_tails(traced, photo, &width, stride, ev);
     // Cutting a path at a corner changes what it counts as, not whether it is wood: a frame's U or
     // a rail bent round a corner, judged as a whole, goes with all its pieces.
     let (traced, whole_kept) = match hierarchy::split_at_corners(&traced, &options.hierarchy) {
@@ -294,6 +331,24 @@ mod tests {
     /// A vertical run of pixels at `x` from `y0` down to `y1`.
     fn run(x: u32, y0: u32, y1: u32, order: u32, parent: Option<usize>) -> TracedBranch {
         TracedBranch { pixels: (y0..=y1).map(|y| [x, y]).collect(), order, parent }
+    }
+
+    #[test]
+    fn a_path_dropped_as_an_edge_keeps_the_ridge_it_starts_with() {
+        // A dark shoot up a light wall into a leaf, its path running on up the leaf's edge.
+        let (photo, pixels) = evidence::tests::shoot_into_a_leaf();
+        let width = vec![3.0f32; 200 * 160];
+        let ev = crate::pipeline::SKELETON_OPTIONS.evidence;
+        let traced = vec![TracedBranch { pixels, order: 0, parent: None }];
+        let whole = Judged::new(&traced, &photo, &width, 200, &ev, |_| true);
+        assert_eq!(whole.keep, [false]);
+        let cut = trim_edge_tails(traced.clone(), &photo, &width, 200, &ev);
+        assert_eq!(cut.len(), 2);
+        assert_eq!((cut[1].parent, cut[1].order), (Some(0), 1));
+        assert!((96..=104).contains(&cut[0].pixels.last().expect("pixels")[1]));
+        assert_eq!(Judged::new(&cut, &photo, &width, 200, &ev, |_| true).keep, [true, false]);
+        let off = EvidenceOptions { ridge_prefix_px: f64::INFINITY, ..ev };
+        assert_eq!(trim_edge_tails(traced, &photo, &width, 200, &off).len(), 1);
     }
 
     #[test]
