@@ -8,7 +8,7 @@ use plantbranch::pipeline::skeleton::SkeletonOptions;
 
 /// Every tunable: its name and how a value is written into [`SkeletonOptions`].
 type Setter = fn(&mut SkeletonOptions, f64);
-const TUNABLES: [(&str, Setter); 29] = [
+const TUNABLES: [(&str, Setter); 31] = [
     ("skeleton.centreline.low_ratio", |s, v| s.centreline.low_ratio = v as f32),
     ("skeleton.centreline.min_hole_px", |s, v| s.centreline.min_hole_px = v),
     ("skeleton.centreline.max_hole_px", |s, v| s.centreline.max_hole_px = v),
@@ -38,6 +38,8 @@ const TUNABLES: [(&str, Setter); 29] = [
     ("skeleton.evidence.cut_edge_share", |s, v| s.evidence.cut_edge_share = v),
     ("skeleton.evidence.lone_pole_px", |s, v| s.evidence.lone_pole_px = v),
     ("skeleton.evidence.ridge_prefix_px", |s, v| s.evidence.ridge_prefix_px = v),
+    ("skeleton.evidence.wire_width_px", |s, v| s.evidence.wire_width_px = v),
+    ("skeleton.evidence.wire_cover", |s, v| s.evidence.wire_cover = v),
 ];
 
 /// Every tunable's name, for error messages.

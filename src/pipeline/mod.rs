@@ -186,6 +186,8 @@ pub const SKELETON_OPTIONS: SkeletonOptions = SkeletonOptions {
         cut_edge_share: 1.0,
         lone_pole_px: 100.0,
         ridge_prefix_px: 15.0,
+        wire_width_px: 3.0,
+        wire_cover: 0.45,
     },
 };
 

@@ -83,6 +83,12 @@ pub struct EvidenceOptions {
     /// ridge ([`ridge_prefix`]) is at least this long (and `min_branch_px`, and `min_aspect` of its
     /// widths) is cut there, the two parts judged apart; infinity judges every path whole.
     pub ridge_prefix_px: f64,
+    /// A straight path at most this wide whose line runs along the centreline across the photo
+    /// for `wire_cover` of its length is a piece of a wire ([`is_wire`]), and does not count as a
+    /// branch growing from the path it leaves (a pole with wires on it stands alone).
+    pub wire_width_px: f64,
+    /// See `wire_width_px`; above 1 no path is a wire.
+    pub wire_cover: f64,
 }
 
 /// Largest distance of `points` from the chord `points[0]`–last, pixels.
@@ -177,6 +183,68 @@ pub fn is_lone_pole(points: &[Point], photo: &RgbImage, options: &EvidenceOption
     let trim = samples.len() / 10;
     is_straight(&samples[trim..samples.len() - trim], options.straight_share)
 }
+
+/// Whether `points` (a path of the `centreline`, `width_px` wide) is a piece of a wire: at most
+/// `wire_width_px` wide, straight (at least [`WIRE_STRAIGHT_SHARE`] of it within two thirds of
+/// `wire_width_px` of its chord: where the wire crosses a branch the path may follow the branch a
+/// little way), and its chord's line, drawn from border to border of the photo, runs along the
+/// centreline (a pixel of it within 1 px) over at least `wire_cover` of its length. A wire crosses
+/// the whole photo and is cut into pieces by every branch and pole it passes; a twig is not that
+/// straight for that long.
+pub fn is_wire(points: &[Point], centreline: &Mask, width_px: f64, options: &EvidenceOptions) -> bool {
+    if points.len() < 2 || width_px > options.wire_width_px || options.wire_cover > 1.0 {
+        return false;
+    }
+    let (a, b) = (points[0], points[points.len() - 1]);
+    let length = a.distance(b);
+    let tolerance = options.wire_width_px * 2.0 / 3.0;
+    let near = sample(points, 1.0).iter().filter(|p| p.distance_to_segment(a, b) <= tolerance).count();
+    if length < 1.0 || (near as f64) < WIRE_STRAIGHT_SHARE * (length.ceil() + 1.0) {
+        return false;
+    }
+    let (dx, dy) = ((b.x - a.x) / length, (b.y - a.y) / length);
+    let (w, h) = (i64::from(centreline.width()), i64::from(centreline.height()));
+    // The line's extent inside the photo, as the range of t in a + t·(dx, dy).
+    let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+    for (p, d, size) in [(a.x, dx, w), (a.y, dy, h)] {
+        if d.abs() > 1e-12 {
+            let (t0, t1) = (-p / d, ((size - 1) as f64 - p) / d);
+            (lo, hi) = (lo.max(t0.min(t1)), hi.min(t0.max(t1)));
+        }
+    }
+    if hi <= lo {
+        return false;
+    }
+    let raw = centreline.as_raw();
+    let on = |t: f64| {
+        let (x, y) = ((a.x + dx * t).round() as i64, (a.y + dy * t).round() as i64);
+        (y - 1..=y + 1).filter(|v| (0..h).contains(v)).any(|v| {
+            let row = &raw[(v * w) as usize..((v + 1) * w) as usize];
+            row[(x - 1).max(0) as usize..=(x + 1).min(w - 1) as usize].iter().any(|&p| p != 0)
+        })
+    };
+    // Sampled every pixel along the line; stopped once the share is reached or out of reach.
+    let n = (hi - lo).ceil() as usize + 1;
+    let needed = (options.wire_cover * n as f64).ceil() as usize;
+    let (mut covered, mut missed) = (0usize, 0usize);
+    for i in 0..n {
+        if on(lo + (hi - lo) * i as f64 / (n - 1).max(1) as f64) {
+            covered += 1;
+        } else {
+            missed += 1;
+        }
+        if covered >= needed {
+            return true;
+        }
+        if missed > n - needed {
+            return false;
+        }
+    }
+    covered >= needed
+}
+
+/// [`is_wire`]: the share of a wire's piece that must lie near its chord.
+pub const WIRE_STRAIGHT_SHARE: f64 = 0.8;
 
 /// Whether `points` (a branch's centreline in `photo`, `width_px` wide) lies along a step edge
 /// rather than a ridge for more than `max_edge_share` of its cross-sections (the luminance at the
@@ -424,6 +492,8 @@ pub(super) mod tests {
         cut_edge_share: 0.85,
         lone_pole_px: 100.0,
         ridge_prefix_px: 15.0,
+        wire_width_px: 3.0,
+        wire_cover: 0.45,
     };
 
     #[test]
@@ -531,6 +601,39 @@ pub(super) mod tests {
         let graph = super::super::graph::build_graph(&h);
         let kept = cut_step_edges(&h, &graph, &photo, &width, 100, &OPTIONS).unwrap_or_else(|| h.clone());
         assert_eq!(kept, h, "nothing is cut");
+    }
+
+    #[test]
+    fn a_straight_thin_path_on_a_line_across_the_photo_is_a_wire_a_twig_is_not() {
+        // A 200 × 160 centreline: a wire at y = 60 across the photo, cut at x = 97..=103 where a
+        // trunk (x = 100) crosses it; a straight twig from the trunk at y = 120 to x = 160.
+        let mut centreline = Mask::new(200, 160);
+        for x in (0..97).chain(104..200) {
+            centreline.put_pixel(x, 60, Luma([255]));
+        }
+        for y in 0..160 {
+            centreline.put_pixel(100, y, Luma([255]));
+        }
+        for x in 101..=160 {
+            centreline.put_pixel(x, 120, Luma([255]));
+        }
+        let piece = [Point::new(104.0, 60.0), Point::new(199.0, 60.0)];
+        assert!(is_wire(&piece, &centreline, 1.5, &OPTIONS));
+        // The same piece with a detour where a twig crossed it: still a wire.
+        let bent = [
+            Point::new(104.0, 60.0),
+            Point::new(140.0, 60.0),
+            Point::new(146.0, 55.0),
+            Point::new(152.0, 60.0),
+            Point::new(199.0, 60.0),
+        ];
+        assert!(is_wire(&bent, &centreline, 1.5, &OPTIONS));
+        let twig = [Point::new(101.0, 120.0), Point::new(160.0, 120.0)];
+        assert!(!is_wire(&twig, &centreline, 1.5, &OPTIONS), "a twig's line is not drawn across the photo");
+        assert!(!is_wire(&piece, &centreline, 4.0, &OPTIONS), "wider than a wire");
+        let curved = [Point::new(104.0, 60.0), Point::new(150.0, 70.0), Point::new(199.0, 60.0)];
+        assert!(!is_wire(&curved, &centreline, 1.5, &OPTIONS));
+        assert!(!is_wire(&piece, &centreline, 1.5, &EvidenceOptions { wire_cover: 2.0, ..OPTIONS }));
     }
 
     /// A light wall (200 × 160) with a 3-px dark shoot at x = 99..=101 from y = 140 up to y = 100,

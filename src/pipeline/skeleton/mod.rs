@@ -62,6 +62,7 @@ impl SkeletonOptions {
         o.evidence.leaf_width_px = px(o.evidence.leaf_width_px);
         o.evidence.lone_pole_px = px(o.evidence.lone_pole_px);
         o.evidence.ridge_prefix_px = px(o.evidence.ridge_prefix_px);
+        o.evidence.wire_width_px = px(o.evidence.wire_width_px);
         o
     }
 }
@@ -74,10 +75,11 @@ struct Judged {
     length: Vec<f64>,
     /// Each path's mean width.
     mean_width: Vec<f64>,
-    /// Whether a traced path of branch length grows from each path (kept or not: a stem's leaves
-    /// may all go).
+    /// Whether a traced path of branch length that is not a wire ([`evidence::is_wire`]) grows
+    /// from each path (kept or not: a stem's leaves may all go).
     has_child: Vec<bool>,
-    /// Whether each path is long enough, not man-made and not an edge, and `allowed`.
+    /// Whether each path is long enough, not man-made, not an edge, not a wire (judged when the
+    /// `centreline` the paths were traced on is given), and `allowed`.
     keep: Vec<bool>,
 }
 
@@ -88,13 +90,21 @@ impl Judged {
         width: &[f32],
         stride: usize,
         ev: &EvidenceOptions,
+        centreline: Option<&Mask>,
         allowed: impl Fn(usize) -> bool,
     ) -> Judged {
         let polylines: Vec<Vec<Point>> = traced.iter().map(|t| simplify::polyline(&t.pixels)).collect();
         let length: Vec<f64> = traced.iter().map(|t| graph::path_length(&t.pixels)).collect();
         let mean_width: Vec<f64> = traced.iter().map(|t| hierarchy::mean_width(&t.pixels, width, stride)).collect();
+        let wire: Vec<bool> = (0..traced.len())
+            .map(|k| {
+                // A shorter path goes by the length rule and is no branch of its parent either.
+                length[k] >= ev.min_branch_px
+                    && centreline.is_some_and(|c| evidence::is_wire(&polylines[k], c, mean_width[k], ev))
+            })
+            .collect();
         let mut has_child = vec![false; traced.len()];
-        for k in (0..traced.len()).filter(|&k| length[k] >= ev.min_branch_px) {
+        for k in (0..traced.len()).filter(|&k| length[k] >= ev.min_branch_px && !wire[k]) {
             if let Some(q) = traced[k].parent {
                 has_child[q] = true;
             }
@@ -110,6 +120,7 @@ impl Judged {
         let keep = (0..traced.len())
             .map(|k| {
                 allowed(k)
+                    && !wire[k]
                     && length[k] >= ev.min_branch_px.max(ev.min_aspect * mean_width[k])
                     && !evidence::is_man_made(&polylines[k], photo, mean_width[k], has_child[k], ev)
                     && !evidence::is_edge(&polylines[k], photo, mean_width[k], ev)
@@ -179,6 +190,7 @@ fn kept_hierarchy(
 fn trim_edge_tails(
     traced: Vec<hierarchy::TracedBranch>,
     photo: &RgbImage,
+    centreline: &Mask,
     width: &[f32],
     stride: usize,
     ev: &EvidenceOptions,
@@ -186,7 +198,7 @@ fn trim_edge_tails(
     if ev.ridge_prefix_px.is_infinite() || ev.max_edge_share >= 1.0 {
         return traced;
     }
-    let judged = Judged::new(&traced, photo, width, stride, ev, |_| true);
+    let judged = Judged::new(&traced, photo, width, stride, ev, Some(centreline), |_| true);
     let cuts: Vec<Option<usize>> = (0..traced.len())
         .map(|k| {
             let w = judged.mean_width[k];
@@ -265,18 +277,18 @@ pub fn trace_branches(
     let traced = hierarchy::assemble_branches(&graph, &width, stride, &options.hierarchy, stop)
         .ok_or(PipelineError::Cancelled)?;
     let ev = &options.evidence;
-    let traced = trim_edge_tails(traced, photo, &width, stride, ev);
+    let traced = trim_edge_tails(traced, photo, &bridged, &width, stride, ev);
     // Cutting a path at a corner changes what it counts as, not whether it is wood: a frame's U or
     // a rail bent round a corner, judged as a whole, goes with all its pieces.
     let (traced, whole_kept) = match hierarchy::split_at_corners(&traced, &options.hierarchy) {
         None => (traced, None),
         Some((pieces, origin)) => {
-            let whole = Judged::new(&traced, photo, &width, stride, ev, |_| true).keep;
+            let whole = Judged::new(&traced, photo, &width, stride, ev, Some(&bridged), |_| true).keep;
             (pieces, Some(origin.into_iter().map(|o| whole[o]).collect::<Vec<bool>>()))
         }
     };
     let Judged { polylines, length, mean_width, has_child, keep } =
-        Judged::new(&traced, photo, &width, stride, ev, |k| whole_kept.as_ref().is_none_or(|w| w[k]));
+        Judged::new(&traced, photo, &width, stride, ev, Some(&bridged), |k| whole_kept.as_ref().is_none_or(|w| w[k]));
 
     let (keep, parent, order) = kept_hierarchy(&traced, &length, keep, &has_child, ev.min_tree_px, |k| {
         evidence::is_lone_pole(&polylines[k], photo, ev)
@@ -340,15 +352,40 @@ mod tests {
         let width = vec![3.0f32; 200 * 160];
         let ev = crate::pipeline::SKELETON_OPTIONS.evidence;
         let traced = vec![TracedBranch { pixels, order: 0, parent: None }];
-        let whole = Judged::new(&traced, &photo, &width, 200, &ev, |_| true);
+        let whole = Judged::new(&traced, &photo, &width, 200, &ev, None, |_| true);
         assert_eq!(whole.keep, [false]);
-        let cut = trim_edge_tails(traced.clone(), &photo, &width, 200, &ev);
+        let cut = trim_edge_tails(traced.clone(), &photo, &Mask::new(200, 160), &width, 200, &ev);
         assert_eq!(cut.len(), 2);
         assert_eq!((cut[1].parent, cut[1].order), (Some(0), 1));
         assert!((96..=104).contains(&cut[0].pixels.last().expect("pixels")[1]));
-        assert_eq!(Judged::new(&cut, &photo, &width, 200, &ev, |_| true).keep, [true, false]);
+        assert_eq!(Judged::new(&cut, &photo, &width, 200, &ev, None, |_| true).keep, [true, false]);
         let off = EvidenceOptions { ridge_prefix_px: f64::INFINITY, ..ev };
-        assert_eq!(trim_edge_tails(traced, &photo, &width, 200, &off).len(), 1);
+        assert_eq!(trim_edge_tails(traced, &photo, &Mask::new(200, 160), &width, 200, &off).len(), 1);
+    }
+
+    #[test]
+    fn a_wire_is_not_a_branch_and_a_pole_with_wires_on_it_has_no_branches() {
+        // A grey wall; a pole up from the bottom border (x = 50, y 20..=159) and, growing from it,
+        // a wire's piece at y = 60 out to the right border, the wire drawn across the centreline.
+        let photo = RgbImage::from_pixel(200, 160, image::Rgb([200, 200, 200]));
+        let mut centreline = Mask::new(200, 160);
+        for y in 20..160 {
+            centreline.put_pixel(50, y, image::Luma([255]));
+        }
+        for x in 0..200 {
+            centreline.put_pixel(x, 60, image::Luma([255]));
+        }
+        let width = vec![2.0f32; 200 * 160];
+        let ev = crate::pipeline::SKELETON_OPTIONS.evidence;
+        let traced = vec![
+            run(50, 20, 159, 0, None),
+            TracedBranch { pixels: (51..200).map(|x| [x, 60]).collect(), order: 1, parent: Some(0) },
+        ];
+        let judged = Judged::new(&traced, &photo, &width, 200, &ev, Some(&centreline), |_| true);
+        assert!(!judged.keep[1], "the wire's piece");
+        assert!(!judged.has_child[0], "the pole stands alone: the lone-pole rule may judge it");
+        let blind = Judged::new(&traced, &photo, &width, 200, &ev, None, |_| true);
+        assert!(blind.has_child[0]);
     }
 
     #[test]
@@ -370,10 +407,10 @@ mod tests {
             }
         }
         let ev = crate::pipeline::SKELETON_OPTIONS.evidence;
-        let judged = Judged::new(&traced, &photo, &width, 160, &ev, |_| true);
+        let judged = Judged::new(&traced, &photo, &width, 160, &ev, None, |_| true);
         assert_eq!(judged.keep, [true, true, false, true, true]);
         let off = EvidenceOptions { leaf_width_px: f64::INFINITY, ..ev };
-        assert_eq!(Judged::new(&traced, &photo, &width, 160, &off, |_| true).keep, [true; 5]);
+        assert_eq!(Judged::new(&traced, &photo, &width, 160, &off, None, |_| true).keep, [true; 5]);
     }
 
     #[test]
