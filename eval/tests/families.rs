@@ -46,7 +46,7 @@ const SKELETON_ORDER_FLOORS: [f64; 5] = [0.69, 0.51, 0.16, 0.53, 0.24];
 /// `model=skeleton`, `default` preset, per family in [`Family::ALL`] order (measured with the stem-stretch exemption of the colour rule, after 7ea2d02).
 const SKELETON_FLOORS: [Floors; 5] = [
     // potted: measured 0.892 / 0.848 / 0.958 / 1.50 with the ridge prefixes (orchard-sky 0.844 /
-    // 1.000 / 0.711 / 3.50, orchard-row 0.546 / 0.656 / 0.390 / 5.33 with the wire rule (0.646 /
+    // 1.000 / 0.711 / 3.50, orchard-row 0.546 / 0.662 / 0.390 / 5.83 with the wire rule (0.646 /
     // 5.50 before it), vine 0.718 / 0.859 / 0.481 / 3.50, shrub 0.900 / 0.955 / 0.733 / 2.00;
     // README, Accuracy: *Wood before an outline*, *Wires*);
     // the same with the base rule but orchard-row 0.531 / 0.655 / 0.382 / 5.33 and vine 0.682 /

@@ -87,7 +87,7 @@ pub struct EvidenceOptions {
     /// for `wire_cover` of its length is a piece of a wire ([`is_wire`]), and does not count as a
     /// branch growing from the path it leaves (a pole with wires on it stands alone).
     pub wire_width_px: f64,
-    /// See `wire_width_px`; above 1 no path is a wire.
+    /// See `wire_width_px`; outside (0, 1] no path is a wire.
     pub wire_cover: f64,
 }
 
@@ -185,26 +185,35 @@ pub fn is_lone_pole(points: &[Point], photo: &RgbImage, options: &EvidenceOption
 }
 
 /// Whether `points` (a path of the `centreline`, `width_px` wide) is a piece of a wire: at most
-/// `wire_width_px` wide, straight (at least [`WIRE_STRAIGHT_SHARE`] of it within two thirds of
-/// `wire_width_px` of its chord: where the wire crosses a branch the path may follow the branch a
-/// little way), and its chord's line, drawn from border to border of the photo, runs along the
-/// centreline (a pixel of it within 1 px) over at least `wire_cover` of its length. A wire crosses
-/// the whole photo and is cut into pieces by every branch and pole it passes; a twig is not that
-/// straight for that long.
+/// `wire_width_px` wide, straight (at least [`WIRE_STRAIGHT_SHARE`] of its points, every pixel
+/// along it, within two thirds of `wire_width_px` of its chord: where the wire crosses a branch
+/// the path may follow the branch a little way), and its chord's line, drawn on from its ends to
+/// the photo's borders, runs along the centreline over at least `wire_cover` of that length (a
+/// pixel of it within 1 px, and 1 px more every 100 px away from the piece: the chord's direction
+/// is known to a pixel). A wire crosses the whole photo and is cut into pieces by every branch and
+/// pole it passes; a twig or a thin stem is not that straight for that long. A piece that spans
+/// nine tenths of its line is a wire by itself.
 pub fn is_wire(points: &[Point], centreline: &Mask, width_px: f64, options: &EvidenceOptions) -> bool {
-    if points.len() < 2 || width_px > options.wire_width_px || options.wire_cover > 1.0 {
+    let cover = options.wire_cover;
+    if points.len() < 2 || width_px > options.wire_width_px || !(cover > 0.0 && cover <= 1.0) {
         return false;
     }
+    let (w, h) = (i64::from(centreline.width()), i64::from(centreline.height()));
     let (a, b) = (points[0], points[points.len() - 1]);
+    let inside = |p: Point| p.x >= 0.0 && p.y >= 0.0 && p.x <= (w - 1) as f64 && p.y <= (h - 1) as f64;
     let length = a.distance(b);
+    if length < 1.0 || !inside(a) || !inside(b) {
+        return false;
+    }
     let tolerance = options.wire_width_px * 2.0 / 3.0;
-    let near = sample(points, 1.0).iter().filter(|p| p.distance_to_segment(a, b) <= tolerance).count();
-    if length < 1.0 || (near as f64) < WIRE_STRAIGHT_SHARE * (length.ceil() + 1.0) {
+    let samples = sample(points, 1.0);
+    let near = samples.iter().filter(|p| p.distance_to_segment(a, b) <= tolerance).count();
+    if (near as f64) < WIRE_STRAIGHT_SHARE * samples.len() as f64 {
         return false;
     }
     let (dx, dy) = ((b.x - a.x) / length, (b.y - a.y) / length);
-    let (w, h) = (i64::from(centreline.width()), i64::from(centreline.height()));
-    // The line's extent inside the photo, as the range of t in a + t·(dx, dy).
+    // The line's extent inside the photo, as the range of t in a + t·(dx, dy); the piece is
+    // t ∈ [0, length].
     let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
     for (p, d, size) in [(a.x, dx, w), (a.y, dy, h)] {
         if d.abs() > 1e-12 {
@@ -212,23 +221,29 @@ pub fn is_wire(points: &[Point], centreline: &Mask, width_px: f64, options: &Evi
             (lo, hi) = (lo.max(t0.min(t1)), hi.min(t0.max(t1)));
         }
     }
-    if hi <= lo {
-        return false;
+    let (before, after) = ((-lo).max(0.0), (hi - length).max(0.0));
+    if before + after < 0.1 * (hi - lo) {
+        return true;
     }
     let raw = centreline.as_raw();
     let on = |t: f64| {
+        let r = 1 + (t.min(length - t).abs() / 100.0) as i64;
         let (x, y) = ((a.x + dx * t).round() as i64, (a.y + dy * t).round() as i64);
-        (y - 1..=y + 1).filter(|v| (0..h).contains(v)).any(|v| {
-            let row = &raw[(v * w) as usize..((v + 1) * w) as usize];
-            row[(x - 1).max(0) as usize..=(x + 1).min(w - 1) as usize].iter().any(|&p| p != 0)
+        (y - r..=y + r).filter(|v| (0..h).contains(v)).any(|v| {
+            let (x0, x1) = ((x - r).max(0), (x + r).min(w - 1));
+            x0 <= x1 && raw[(v * w + x0) as usize..=(v * w + x1) as usize].iter().any(|&p| p != 0)
         })
     };
-    // Sampled every pixel along the line; stopped once the share is reached or out of reach.
-    let n = (hi - lo).ceil() as usize + 1;
-    let needed = (options.wire_cover * n as f64).ceil() as usize;
+    // Sampled every pixel beyond the piece's ends; stopped once the share is reached or out of
+    // reach.
+    let ts: Vec<f64> = (1..=before.floor() as usize)
+        .map(|i| -(i as f64))
+        .chain((1..=after.floor() as usize).map(|i| length + i as f64))
+        .collect();
+    let needed = (cover * ts.len() as f64).ceil() as usize;
     let (mut covered, mut missed) = (0usize, 0usize);
-    for i in 0..n {
-        if on(lo + (hi - lo) * i as f64 / (n - 1).max(1) as f64) {
+    for &t in &ts {
+        if on(t) {
             covered += 1;
         } else {
             missed += 1;
@@ -236,7 +251,7 @@ pub fn is_wire(points: &[Point], centreline: &Mask, width_px: f64, options: &Evi
         if covered >= needed {
             return true;
         }
-        if missed > n - needed {
+        if missed > ts.len() - needed {
             return false;
         }
     }
@@ -265,15 +280,15 @@ fn edge_share(points: &[Point], photo: &RgbImage, width_px: f64) -> Option<f64> 
     (!sections.is_empty()).then(|| edge as f64 / sections.len() as f64)
 }
 
-/// Where a path that [`is_edge`] drops stops being a ridge: the pixel index, counted from its base
-/// (`pixels`, `width_px` wide in the analysed `photo`), that ends the prefix in which ridge
+/// Where a path that [`is_edge`] drops stops being a ridge: the index, counted from its base
+/// (`pixels`, `width_px` wide in the analysed `photo`), one past the last pixel of the prefix in which ridge
 /// cross-sections most outweigh edge-like ones (each ridge section counts `max_edge_share`, each
 /// edge-like one `1 − max_edge_share`, so the prefix is at most `max_edge_share` edge-like and
-/// what follows more). `None` when that prefix is shorter than `min_px` or the path is not an
-/// edge. A shoot that runs into a leaf and round its outline, a root that ends along a case's
+/// what follows more). `None` when that prefix is shorter than `min_px`, the path is not an edge
+/// by these sections, it has fewer than 8 pixels, or `max_edge_share` is 1 or more. A shoot that runs into a leaf and round its outline, a root that ends along a case's
 /// edge: the part before is wood, and dropped as a whole it goes with the outline. The
-/// cross-sections are [`is_edge`]'s, read every 2 px along the pixels, each across the chord of
-/// the pixels 3 before and 3 after it.
+/// cross-sections are [`is_edge`]'s, read at every second pixel, each across the chord of the
+/// pixels 3 before and 3 after it.
 pub fn ridge_prefix(
     pixels: &[[u32; 2]],
     photo: &RgbImage,

@@ -79,11 +79,16 @@ struct Judged {
     /// from each path (kept or not: a stem's leaves may all go).
     has_child: Vec<bool>,
     /// Whether each path is long enough, not man-made, not an edge, not a wire (judged when the
-    /// `centreline` the paths were traced on is given), and `allowed`.
+    /// `centreline` the paths were traced on is given), not a leaf, and `allowed`.
     keep: Vec<bool>,
+    /// Whether each path passes all of those but the step-edge rule ([`evidence::is_edge`]).
+    edge_only: Vec<bool>,
 }
 
 impl Judged {
+    // The traced paths, what they were traced on (photo, widths, centreline) and what is known of
+    // them already (tails, `allowed`): one verdict's inputs, used together at three call sites.
+    #[allow(clippy::too_many_arguments)]
     fn new(
         traced: &[hierarchy::TracedBranch],
         photo: &RgbImage,
@@ -91,6 +96,7 @@ impl Judged {
         stride: usize,
         ev: &EvidenceOptions,
         centreline: Option<&Mask>,
+        tails: &[bool],
         allowed: impl Fn(usize) -> bool,
     ) -> Judged {
         let polylines: Vec<Vec<Point>> = traced.iter().map(|t| simplify::polyline(&t.pixels)).collect();
@@ -104,7 +110,11 @@ impl Judged {
             })
             .collect();
         let mut has_child = vec![false; traced.len()];
-        for k in (0..traced.len()).filter(|&k| length[k] >= ev.min_branch_px && !wire[k]) {
+        // A wire is no branch of the pole it leaves, nor the outline cut off a ridge
+        // ([`trim_edge_tails`]: `tails`) of the ridge.
+        for k in (0..traced.len())
+            .filter(|&k| length[k] >= ev.min_branch_px && !wire[k] && !tails.get(k).is_some_and(|&t| t))
+        {
             if let Some(q) = traced[k].parent {
                 has_child[q] = true;
             }
@@ -117,17 +127,18 @@ impl Judged {
                 && length[k] < ev.leaf_aspect * mean_width[k]
                 && traced[k].parent.is_some_and(|q| mean_width[k] > mean_width[q])
         };
-        let keep = (0..traced.len())
+        let (keep, edge_only) = (0..traced.len())
             .map(|k| {
-                allowed(k)
+                let passes = allowed(k)
                     && !wire[k]
                     && length[k] >= ev.min_branch_px.max(ev.min_aspect * mean_width[k])
                     && !evidence::is_man_made(&polylines[k], photo, mean_width[k], has_child[k], ev)
-                    && !evidence::is_edge(&polylines[k], photo, mean_width[k], ev)
-                    && !is_leaf(k)
+                    && !is_leaf(k);
+                let edge = passes && evidence::is_edge(&polylines[k], photo, mean_width[k], ev);
+                (passes && !edge, edge)
             })
-            .collect();
-        Judged { polylines, length, mean_width, has_child, keep }
+            .unzip();
+        Judged { polylines, length, mean_width, has_child, keep, edge_only }
     }
 }
 
@@ -181,12 +192,13 @@ fn kept_hierarchy(
     (keep, parent, order)
 }
 
-/// `traced` with each path that only the step-edge rule drops ([`evidence::is_edge`]: long
-/// enough, not man-made) cut where it stops being a ridge ([`evidence::ridge_prefix`]) when what
-/// lies before is at least `ridge_prefix_px` long (and the length rules' minimum): the tail grows
-/// from the part before it, and both are judged on their own. A cane running up into a vine's
-/// leaves and round a leaf's outline, a side branch ending in a blade's edge, a root along a case's
-/// edge: judged whole, the wood went with the outline.
+/// `traced` with each path that only the step-edge rule drops ([`evidence::is_edge`]) cut where
+/// it stops being a ridge ([`evidence::ridge_prefix`]) when what lies before is at least
+/// `ridge_prefix_px` long (and the length rules' minimum): the tail grows from the part before it,
+/// and both are judged on their own; returned with whether each path is such a tail (no branch
+/// of its prefix: a pole running onto a frame's edge does not gain a branch by the cut). A cane
+/// running up into a vine's leaves and round a leaf's outline, a side branch ending in a blade's
+/// edge, a root along a case's edge: judged whole, the wood went with the outline.
 fn trim_edge_tails(
     traced: Vec<hierarchy::TracedBranch>,
     photo: &RgbImage,
@@ -194,26 +206,28 @@ fn trim_edge_tails(
     width: &[f32],
     stride: usize,
     ev: &EvidenceOptions,
-) -> Vec<hierarchy::TracedBranch> {
+) -> (Vec<hierarchy::TracedBranch>, Vec<bool>) {
     if ev.ridge_prefix_px.is_infinite() || ev.max_edge_share >= 1.0 {
-        return traced;
+        let n = traced.len();
+        return (traced, vec![false; n]);
     }
-    let judged = Judged::new(&traced, photo, width, stride, ev, Some(centreline), |_| true);
-    let cuts: Vec<Option<usize>> = (0..traced.len())
+    let judged = Judged::new(&traced, photo, width, stride, ev, Some(centreline), &[], |_| true);
+    let mut cuts: Vec<Option<usize>> = (0..traced.len())
         .map(|k| {
             let w = judged.mean_width[k];
-            let only_edge = !judged.keep[k]
-                && judged.length[k] >= ev.min_branch_px.max(ev.min_aspect * w)
-                && !evidence::is_man_made(&judged.polylines[k], photo, w, judged.has_child[k], ev);
             let min_px = ev.ridge_prefix_px.max(ev.min_branch_px).max(ev.min_aspect * w);
-            if only_edge { evidence::ridge_prefix(&traced[k].pixels, photo, w, min_px, ev) } else { None }
+            judged.edge_only[k].then(|| evidence::ridge_prefix(&traced[k].pixels, photo, w, min_px, ev)).flatten()
         })
         .collect();
     if cuts.iter().all(Option::is_none) {
-        return traced;
+        let n = traced.len();
+        return (traced, vec![false; n]);
     }
-    let mut asked = vec![false; traced.len()];
-    hierarchy::split_paths(&traced, |k, _| if std::mem::replace(&mut asked[k], true) { None } else { cuts[k] }).0
+    let cut: Vec<bool> = cuts.iter().map(Option::is_some).collect();
+    let (pieces, origin) = hierarchy::split_paths(&traced, |k, _| cuts[k].take());
+    // A cut path's pieces: its prefix first, then the tail.
+    let tails = (0..pieces.len()).map(|i| cut[origin[i]] && i > 0 && origin[i - 1] == origin[i]).collect();
+    (pieces, tails)
 }
 
 /// Counts over the traced structure (DESIGN.md §4a `structure`, less what the branches give).
@@ -277,18 +291,21 @@ pub fn trace_branches(
     let traced = hierarchy::assemble_branches(&graph, &width, stride, &options.hierarchy, stop)
         .ok_or(PipelineError::Cancelled)?;
     let ev = &options.evidence;
-    let traced = trim_edge_tails(traced, photo, &bridged, &width, stride, ev);
+    let (traced, tails) = trim_edge_tails(traced, photo, &bridged, &width, stride, ev);
     // Cutting a path at a corner changes what it counts as, not whether it is wood: a frame's U or
     // a rail bent round a corner, judged as a whole, goes with all its pieces.
-    let (traced, whole_kept) = match hierarchy::split_at_corners(&traced, &options.hierarchy) {
-        None => (traced, None),
+    let (traced, whole_kept, tails) = match hierarchy::split_at_corners(&traced, &options.hierarchy) {
+        None => (traced, None, tails),
         Some((pieces, origin)) => {
-            let whole = Judged::new(&traced, photo, &width, stride, ev, Some(&bridged), |_| true).keep;
-            (pieces, Some(origin.into_iter().map(|o| whole[o]).collect::<Vec<bool>>()))
+            let whole = Judged::new(&traced, photo, &width, stride, ev, Some(&bridged), &tails, |_| true).keep;
+            let tails = origin.iter().map(|&o| tails[o]).collect();
+            (pieces, Some(origin.into_iter().map(|o| whole[o]).collect::<Vec<bool>>()), tails)
         }
     };
-    let Judged { polylines, length, mean_width, has_child, keep } =
-        Judged::new(&traced, photo, &width, stride, ev, Some(&bridged), |k| whole_kept.as_ref().is_none_or(|w| w[k]));
+    let Judged { polylines, length, mean_width, has_child, keep, .. } =
+        Judged::new(&traced, photo, &width, stride, ev, Some(&bridged), &tails, |k| {
+            whole_kept.as_ref().is_none_or(|w| w[k])
+        });
 
     let (keep, parent, order) = kept_hierarchy(&traced, &length, keep, &has_child, ev.min_tree_px, |k| {
         evidence::is_lone_pole(&polylines[k], photo, ev)
@@ -352,15 +369,16 @@ mod tests {
         let width = vec![3.0f32; 200 * 160];
         let ev = crate::pipeline::SKELETON_OPTIONS.evidence;
         let traced = vec![TracedBranch { pixels, order: 0, parent: None }];
-        let whole = Judged::new(&traced, &photo, &width, 200, &ev, None, |_| true);
+        let whole = Judged::new(&traced, &photo, &width, 200, &ev, None, &[], |_| true);
         assert_eq!(whole.keep, [false]);
-        let cut = trim_edge_tails(traced.clone(), &photo, &Mask::new(200, 160), &width, 200, &ev);
+        let (cut, tails) = trim_edge_tails(traced.clone(), &photo, &Mask::new(200, 160), &width, 200, &ev);
+        assert_eq!(tails, [false, true]);
         assert_eq!(cut.len(), 2);
         assert_eq!((cut[1].parent, cut[1].order), (Some(0), 1));
         assert!((96..=104).contains(&cut[0].pixels.last().expect("pixels")[1]));
-        assert_eq!(Judged::new(&cut, &photo, &width, 200, &ev, None, |_| true).keep, [true, false]);
+        assert_eq!(Judged::new(&cut, &photo, &width, 200, &ev, None, &tails, |_| true).keep, [true, false]);
         let off = EvidenceOptions { ridge_prefix_px: f64::INFINITY, ..ev };
-        assert_eq!(trim_edge_tails(traced, &photo, &Mask::new(200, 160), &width, 200, &off).len(), 1);
+        assert_eq!(trim_edge_tails(traced, &photo, &Mask::new(200, 160), &width, 200, &off).0.len(), 1);
     }
 
     #[test]
@@ -381,10 +399,10 @@ mod tests {
             run(50, 20, 159, 0, None),
             TracedBranch { pixels: (51..200).map(|x| [x, 60]).collect(), order: 1, parent: Some(0) },
         ];
-        let judged = Judged::new(&traced, &photo, &width, 200, &ev, Some(&centreline), |_| true);
+        let judged = Judged::new(&traced, &photo, &width, 200, &ev, Some(&centreline), &[], |_| true);
         assert!(!judged.keep[1], "the wire's piece");
         assert!(!judged.has_child[0], "the pole stands alone: the lone-pole rule may judge it");
-        let blind = Judged::new(&traced, &photo, &width, 200, &ev, None, |_| true);
+        let blind = Judged::new(&traced, &photo, &width, 200, &ev, None, &[], |_| true);
         assert!(blind.has_child[0]);
     }
 
@@ -407,10 +425,10 @@ mod tests {
             }
         }
         let ev = crate::pipeline::SKELETON_OPTIONS.evidence;
-        let judged = Judged::new(&traced, &photo, &width, 160, &ev, None, |_| true);
+        let judged = Judged::new(&traced, &photo, &width, 160, &ev, None, &[], |_| true);
         assert_eq!(judged.keep, [true, true, false, true, true]);
         let off = EvidenceOptions { leaf_width_px: f64::INFINITY, ..ev };
-        assert_eq!(Judged::new(&traced, &photo, &width, 160, &off, None, |_| true).keep, [true; 5]);
+        assert_eq!(Judged::new(&traced, &photo, &width, 160, &off, None, &[], |_| true).keep, [true; 5]);
     }
 
     #[test]
