@@ -33,7 +33,13 @@
 //! path traced along a step edge — a rail against a white wall, a door frame, a pot's rim, the
 //! outline of a leaf against the wall, each side of a trunk too wide for the largest scale — has
 //! the centre between its two sides' brightness and the sides unlike each other. A path whose
-//! samples are mostly like that ([`is_edge`]) is dropped.
+//! samples are mostly like that ([`is_edge`]) is dropped. A path that starts as a ridge and runs
+//! on along a step edge — a cane into a leaf and round its outline — keeps the ridge
+//! ([`ridge_prefix`]).
+//!
+//! A wire crosses the whole photo and every branch and pole it passes cuts it into pieces: a thin
+//! straight path whose line, drawn on to the borders, lies along the centreline is a piece of one
+//! ([`is_wire`]), not a branch, and no branch of the pole it leaves.
 
 use image::{Luma, RgbImage};
 
