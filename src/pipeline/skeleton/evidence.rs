@@ -242,13 +242,11 @@ pub fn is_wire(points: &[Point], centreline: &Mask, width_px: f64, options: &Evi
     };
     // Sampled every pixel beyond the piece's ends; stopped once the share is reached or out of
     // reach.
-    let ts: Vec<f64> = (1..=before.floor() as usize)
-        .map(|i| -(i as f64))
-        .chain((1..=after.floor() as usize).map(|i| length + i as f64))
-        .collect();
-    let needed = (cover * ts.len() as f64).ceil() as usize;
+    let (n_before, n_after) = (before.floor() as usize, after.floor() as usize);
+    let n = n_before + n_after;
+    let needed = (cover * n as f64).ceil() as usize;
     let (mut covered, mut missed) = (0usize, 0usize);
-    for &t in &ts {
+    for t in (1..=n_before).map(|i| -(i as f64)).chain((1..=n_after).map(|i| length + i as f64)) {
         if on(t) {
             covered += 1;
         } else {
@@ -257,7 +255,7 @@ pub fn is_wire(points: &[Point], centreline: &Mask, width_px: f64, options: &Evi
         if covered >= needed {
             return true;
         }
-        if missed > ts.len() - needed {
+        if missed > n - needed {
             return false;
         }
     }
@@ -628,16 +626,11 @@ pub(super) mod tests {
     fn a_straight_thin_path_on_a_line_across_the_photo_is_a_wire_a_twig_is_not() {
         // A 200 × 160 centreline: a wire at y = 60 across the photo, cut at x = 97..=103 where a
         // trunk (x = 100) crosses it; a straight twig from the trunk at y = 120 to x = 160.
-        let mut centreline = Mask::new(200, 160);
-        for x in (0..97).chain(104..200) {
-            centreline.put_pixel(x, 60, Luma([255]));
-        }
-        for y in 0..160 {
-            centreline.put_pixel(100, y, Luma([255]));
-        }
-        for x in 101..=160 {
-            centreline.put_pixel(x, 120, Luma([255]));
-        }
+        let centreline = centreline_of(
+            200,
+            160,
+            &[[[0, 60], [96, 60]], [[104, 60], [199, 60]], [[100, 0], [100, 159]], [[101, 120], [160, 120]]],
+        );
         let piece = [Point::new(104.0, 60.0), Point::new(199.0, 60.0)];
         assert!(is_wire(&piece, &centreline, 1.5, &OPTIONS));
         // The same piece with a detour where a twig crossed it: still a wire.

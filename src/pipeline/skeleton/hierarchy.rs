@@ -82,6 +82,9 @@ struct Side {
     heading: (f64, f64),
 }
 
+/// An edge's direction leaving a junction and its mean width there ([`Walker::head`]).
+type Head = ((f64, f64), f64);
+
 /// What [`Walker::walk`] found.
 struct Walk {
     /// The path's pixels, from the start edge's first.
@@ -97,6 +100,23 @@ struct Walk {
     /// (DESIGN.md §5.4), so walked from its base a plant scores high, walked from a tip it meets
     /// them head-on and scores low.
     ahead: f64,
+}
+
+/// `edge` (not walked) as a side edge of a path, leaving it at the path's pixel `at` where the path
+/// runs along `heading`, with `edge`'s head (direction and width, [`Walker::head`]); claimed in
+/// `used`. `None` when another walk met it as a side edge before.
+fn claim_side(
+    used: &mut impl Marks,
+    edge: (usize, bool),
+    (direction, width): Head,
+    at: usize,
+    heading: (f64, f64),
+) -> Option<Side> {
+    if used.is_claimed(edge.0) {
+        return None;
+    }
+    used.claim(edge.0);
+    Some(Side { edge, at, direction, width, heading })
 }
 
 /// How many times over its pixels a piece's trial walks (one from each tip, to choose the base)
@@ -208,7 +228,7 @@ impl Walker<'_> {
     /// [`direction_span`](Self::direction_span) (found from the mean width of its first
     /// `tangent_px + 1` pixels): at the junction itself the distance to the background is the
     /// junction's, and a fork crowded by leaves or a leaf blade at a stem's apex reads wide there.
-    fn head(&self, e: usize, from_side: bool) -> ((f64, f64), f64) {
+    fn head(&self, e: usize, from_side: bool) -> Head {
         let p = &self.graph.edges[e].pixels;
         let n = p.len().min(self.options.tangent_px + 1);
         let run = if from_side { &p[..n] } else { &p[p.len() - n..] };
@@ -242,6 +262,9 @@ impl Walker<'_> {
         let (mut e, mut side) = start_edge;
         let mut path: Vec<[u32; 2]> = self.oriented(e, side).collect();
         let mut side_edges = Vec::new();
+        // The unwalked edges at the current junction with their heads ([`Self::head`]), read once
+        // for the continuation and again for the side edges.
+        let mut heads: Vec<((usize, bool), Head)> = Vec::new();
         let mut ahead = 0.0;
         used.mark(e);
         let k = self.options.tangent_px;
@@ -260,11 +283,9 @@ impl Walker<'_> {
             // The best continuation: its score, edge, side, and its share of `ahead`.
             let mut best: Option<(f64, usize, bool, f64)> = None;
             let mut pointing = 0.0;
-            for &(c, c_side) in &self.at[node] {
-                if used.is_used(c) {
-                    continue;
-                }
-                let (t, w) = self.head(c, c_side);
+            heads.clear();
+            heads.extend(self.at[node].iter().filter(|&&(c, _)| !used.is_used(c)).map(|&c| (c, self.head(c.0, c.1))));
+            for &((c, c_side), (t, w)) in &heads {
                 let cos = (heading.0 * t.0 + heading.1 * t.1).clamp(-1.0, 1.0);
                 let reach = (self.graph.edges[c].pixels.len() as f64 / self.options.direction_px as f64).min(1.0);
                 pointing += reach * cos;
@@ -277,12 +298,8 @@ impl Walker<'_> {
             // The edges not walked on are the side edges.
             ahead += pointing - best.map_or(0.0, |b| b.3);
             if seeds {
-                for &(c, c_side) in &self.at[node] {
-                    if !used.is_used(c) && !used.is_claimed(c) && best.is_none_or(|(_, b, ..)| b != c) {
-                        used.claim(c);
-                        let (direction, width) = self.head(c, c_side);
-                        side_edges.push(Side { edge: (c, c_side), at: path.len() - 1, direction, width, heading });
-                    }
+                for &(edge, head) in heads.iter().filter(|(c, _)| best.is_none_or(|(_, b, ..)| b != c.0)) {
+                    side_edges.extend(claim_side(used, edge, head, path.len() - 1, heading));
                 }
             }
             let Some((_, c, c_side, _)) = best else { break };
@@ -623,11 +640,9 @@ pub fn assemble_branches(
                 // rim, the soil line), as along the branch.
                 let heading = direction(pixels[0], pixels[pixels.len().min(o.direction_px + 1) - 1]);
                 let mut sides: Vec<Side> = Vec::new();
-                for &(c, c_side) in &at_base {
-                    if !used.is_used(c) && !used.is_claimed(c) {
-                        used.claim(c);
-                        let (direction, width) = walker.head(c, c_side);
-                        sides.push(Side { edge: (c, c_side), at: 0, direction, width, heading });
+                for &edge in &at_base {
+                    if !used.is_used(edge.0) {
+                        sides.extend(claim_side(&mut used, edge, walker.head(edge.0, edge.1), 0, heading));
                     }
                 }
                 queue.extend(walker.pair_crossings(&pixels, sides).into_iter().map(|seed| (seed, 1, Some(index))));

@@ -196,9 +196,10 @@ fn kept_hierarchy(
 /// it stops being a ridge ([`evidence::ridge_prefix`]) when what lies before is at least
 /// `ridge_prefix_px` long (and the length rules' minimum): the tail grows from the part before it,
 /// and both are judged on their own; returned with whether each path is such a tail (no branch
-/// of its prefix: a pole running onto a frame's edge does not gain a branch by the cut). A cane
-/// running up into a vine's leaves and round a leaf's outline, a side branch ending in a blade's
-/// edge, a root along a case's edge: judged whole, the wood went with the outline.
+/// of its prefix: a pole running onto a frame's edge does not gain a branch by the cut), and,
+/// when nothing was cut, the verdict it read on them (every path allowed). A cane running up into
+/// a vine's leaves and round a leaf's outline, a side branch ending in a blade's edge, a root along
+/// a case's edge: judged whole, the wood went with the outline.
 fn trim_edge_tails(
     traced: Vec<hierarchy::TracedBranch>,
     photo: &RgbImage,
@@ -206,10 +207,10 @@ fn trim_edge_tails(
     width: &[f32],
     stride: usize,
     ev: &EvidenceOptions,
-) -> (Vec<hierarchy::TracedBranch>, Vec<bool>) {
+) -> (Vec<hierarchy::TracedBranch>, Vec<bool>, Option<Judged>) {
     if ev.ridge_prefix_px.is_infinite() || ev.max_edge_share >= 1.0 {
         let n = traced.len();
-        return (traced, vec![false; n]);
+        return (traced, vec![false; n], None);
     }
     let judged = Judged::new(&traced, photo, width, stride, ev, Some(centreline), &[], |_| true);
     let mut cuts: Vec<Option<usize>> = (0..traced.len())
@@ -221,13 +222,12 @@ fn trim_edge_tails(
         .collect();
     if cuts.iter().all(Option::is_none) {
         let n = traced.len();
-        return (traced, vec![false; n]);
+        return (traced, vec![false; n], Some(judged));
     }
-    let cut: Vec<bool> = cuts.iter().map(Option::is_some).collect();
     let (pieces, origin) = hierarchy::split_paths(&traced, |k, _| cuts[k].take());
-    // A cut path's pieces: its prefix first, then the tail.
-    let tails = (0..pieces.len()).map(|i| cut[origin[i]] && i > 0 && origin[i - 1] == origin[i]).collect();
-    (pieces, tails)
+    // Only a cut path has two pieces, its prefix first, then the tail.
+    let tails = (0..pieces.len()).map(|i| i > 0 && origin[i - 1] == origin[i]).collect();
+    (pieces, tails, None)
 }
 
 /// Counts over the traced structure (DESIGN.md §4a `structure`, less what the branches give).
@@ -291,21 +291,23 @@ pub fn trace_branches(
     let traced = hierarchy::assemble_branches(&graph, &width, stride, &options.hierarchy, stop)
         .ok_or(PipelineError::Cancelled)?;
     let ev = &options.evidence;
-    let (traced, tails) = trim_edge_tails(traced, photo, &bridged, &width, stride, ev);
+    // `judged`: the verdict on `traced` as it stands, every path allowed, when already read.
+    let (traced, tails, judged) = trim_edge_tails(traced, photo, &bridged, &width, stride, ev);
+    let judge = |traced: &[hierarchy::TracedBranch], tails: &[bool], allowed: &dyn Fn(usize) -> bool| {
+        Judged::new(traced, photo, &width, stride, ev, Some(&bridged), tails, allowed)
+    };
     // Cutting a path at a corner changes what it counts as, not whether it is wood: a frame's U or
     // a rail bent round a corner, judged as a whole, goes with all its pieces.
-    let (traced, whole_kept, tails) = match hierarchy::split_at_corners(&traced, &options.hierarchy) {
-        None => (traced, None, tails),
+    let (traced, whole_kept, tails, judged) = match hierarchy::split_at_corners(&traced, &options.hierarchy) {
+        None => (traced, None, tails, judged),
         Some((pieces, origin)) => {
-            let whole = Judged::new(&traced, photo, &width, stride, ev, Some(&bridged), &tails, |_| true).keep;
+            let whole = judged.unwrap_or_else(|| judge(&traced, &tails, &|_| true)).keep;
             let tails = origin.iter().map(|&o| tails[o]).collect();
-            (pieces, Some(origin.into_iter().map(|o| whole[o]).collect::<Vec<bool>>()), tails)
+            (pieces, Some(origin.into_iter().map(|o| whole[o]).collect::<Vec<bool>>()), tails, None)
         }
     };
     let Judged { polylines, length, mean_width, has_child, keep, .. } =
-        Judged::new(&traced, photo, &width, stride, ev, Some(&bridged), &tails, |k| {
-            whole_kept.as_ref().is_none_or(|w| w[k])
-        });
+        judged.unwrap_or_else(|| judge(&traced, &tails, &|k| whole_kept.as_ref().is_none_or(|w| w[k])));
 
     let (keep, parent, order) = kept_hierarchy(&traced, &length, keep, &has_child, ev.min_tree_px, |k| {
         evidence::is_lone_pole(&polylines[k], photo, ev)
@@ -371,7 +373,8 @@ mod tests {
         let traced = vec![TracedBranch { pixels, order: 0, parent: None }];
         let whole = Judged::new(&traced, &photo, &width, 200, &ev, None, &[], |_| true);
         assert_eq!(whole.keep, [false]);
-        let (cut, tails) = trim_edge_tails(traced.clone(), &photo, &Mask::new(200, 160), &width, 200, &ev);
+        let (cut, tails, judged) = trim_edge_tails(traced.clone(), &photo, &Mask::new(200, 160), &width, 200, &ev);
+        assert!(judged.is_none(), "the verdict read before the cut is not the pieces'");
         assert_eq!(tails, [false, true]);
         assert_eq!(cut.len(), 2);
         assert_eq!((cut[1].parent, cut[1].order), (Some(0), 1));
@@ -386,13 +389,7 @@ mod tests {
         // A grey wall; a pole up from the bottom border (x = 50, y 20..=159) and, growing from it,
         // a wire's piece at y = 60 out to the right border, the wire drawn across the centreline.
         let photo = RgbImage::from_pixel(200, 160, image::Rgb([200, 200, 200]));
-        let mut centreline = Mask::new(200, 160);
-        for y in 20..160 {
-            centreline.put_pixel(50, y, image::Luma([255]));
-        }
-        for x in 0..200 {
-            centreline.put_pixel(x, 60, image::Luma([255]));
-        }
+        let centreline = hierarchy::tests::centreline_of(200, 160, &[[[50, 20], [50, 159]], [[0, 60], [199, 60]]]);
         let width = vec![2.0f32; 200 * 160];
         let ev = crate::pipeline::SKELETON_OPTIONS.evidence;
         let traced = vec![
