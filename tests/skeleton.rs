@@ -1,4 +1,5 @@
-//! The skeleton model (DESIGN.md §5.4) on rendered scenes: an arc, a Y, a wire on a post, and the
+//! The skeleton model (DESIGN.md §5.4) on rendered scenes: an arc (over sky, and over grass as grey as
+//! it), a Y, a wire on a post, and the
 //! same tree at 12 MP (as pixels, and as a JPEG decoded at half scale) and at 384×512.
 
 use image::codecs::jpeg::JpegEncoder;
@@ -66,6 +67,33 @@ fn a_rendered_arc_is_one_branch_along_it() {
     assert_eq!((b.order, b.parent), (Some(0), None));
     let w = b.width_px.expect("the skeleton model measures width");
     assert!((3.0..=8.0).contains(&w), "width {w}");
+}
+
+#[test]
+fn a_brown_branch_over_grass_as_grey_as_it_is_found_by_its_colour() {
+    // Grass and bark of the same grey (luma 78.0 and 77.9), the grass's grey mottled by ±8 levels
+    // (the same in each channel: its excess green stays 47): only the colour tells them apart.
+    let (grass, bark) = ([72u8, 86, 53], Rgb([100, 72, 50]));
+    let mut photo = RgbImage::from_fn(384, 512, |x, y| {
+        let mottle = ((x.wrapping_mul(7919) ^ y.wrapping_mul(104_729)).wrapping_mul(2_654_435_761) >> 28) as u8;
+        Rgb(grass.map(|c| c - 8 + mottle))
+    });
+    let (centre, radius) = ((-100.0, 256.0), 380.0);
+    paint(&mut photo, &arc_points(centre, radius, -38.0, 38.0), 5.0, bark);
+    let off = |p: &Point| ((p.x - centre.0).hypot(p.y - centre.1) - radius).abs();
+    let along_the_arc = |a: &Analysis| {
+        a.branches.iter().filter(|b| b.polyline.iter().filter(|p| off(p) <= 3.0).count() * 2 > b.polyline.len()).count()
+    };
+    let analysis = analyze(&photo, &skeleton_options()).unwrap();
+    assert_eq!(analysis.branches.len(), 1, "{:#?}", analysis.branches);
+    let b = &analysis.branches[0];
+    assert!(b.polyline.iter().all(|p| off(p) <= 2.0), "{:?}", b.polyline);
+    assert!(b.path_length_px() >= 0.85 * radius * 76f64.to_radians(), "{}", b.path_length_px());
+    // Without the green background lifted, the branch is lost in the grass's grey.
+    let mut unlifted = skeleton_options();
+    unlifted.skeleton.background.gain = 0.0;
+    let unlifted = analyze(&photo, &unlifted).unwrap();
+    assert_eq!(along_the_arc(&unlifted), 0, "{:#?}", unlifted.branches);
 }
 
 /// A stem thick at its base (the bottom), forking at (192, 250) into a continuation that keeps its

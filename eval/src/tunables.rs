@@ -8,7 +8,9 @@ use plantbranch::pipeline::skeleton::SkeletonOptions;
 
 /// Every tunable: its name and how a value is written into [`SkeletonOptions`].
 type Setter = fn(&mut SkeletonOptions, f64);
-const TUNABLES: [(&str, Setter); 31] = [
+const TUNABLES: [(&str, Setter); 33] = [
+    ("skeleton.background.gain", |s, v| s.background.gain = v as f32),
+    ("skeleton.background.radius_px", |s, v| s.background.radius_px = v),
     ("skeleton.centreline.low_ratio", |s, v| s.centreline.low_ratio = v as f32),
     ("skeleton.centreline.min_hole_px", |s, v| s.centreline.min_hole_px = v),
     ("skeleton.centreline.max_hole_px", |s, v| s.centreline.max_hole_px = v),

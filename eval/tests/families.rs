@@ -40,8 +40,11 @@ const fn floors(length_recall: f64, length_precision: f64, branch_recall: f64, m
 /// (`EvidenceOptions::ridge_prefix_px`; README, Accuracy: *Wood before an outline*): on these two
 /// scenes (six photos) a few more matched twigs hang from a kept prefix one order deeper; over
 /// the reporting seed's 12 orchard-row scenes 0.438 → 0.425, on the tuning seeds all-family
-/// order agreement moved −0.018 to +0.010.
-const SKELETON_ORDER_FLOORS: [f64; 5] = [0.69, 0.51, 0.16, 0.53, 0.24];
+/// order agreement moved −0.018 to +0.010. Orchard-sky 0.566 → 0.453 with the green background
+/// lifted (`skeleton::background`): trunks and scaffolds over grass are found in more pieces, whose
+/// bases are not the tree's (reporting seed orchard-sky 0.542 → 0.497, all families 0.539 → 0.516;
+/// README, Accuracy: *Wood over grass*).
+const SKELETON_ORDER_FLOORS: [f64; 5] = [0.69, 0.40, 0.16, 0.53, 0.24];
 
 /// `model=skeleton`, `default` preset, per family in [`Family::ALL`] order (measured with the stem-stretch exemption of the colour rule, after 7ea2d02).
 const SKELETON_FLOORS: [Floors; 5] = [

@@ -39,6 +39,7 @@ pub use error::PipelineError;
 use hough::{Accumulator, HoughOptions, HoughSegment, PeakOptions, SegmentOptions};
 use overlay::OverlayOptions;
 use progressive::ProgressiveOptions;
+use skeleton::background::BackgroundOptions;
 use skeleton::centreline::CentrelineOptions;
 use skeleton::evidence::EvidenceOptions;
 use skeleton::graph::{GraphOptions, SkeletonGraph};
@@ -159,6 +160,7 @@ pub struct Options {
 /// (README, accuracy section: chosen on the real roots' `train/` split and the fixtures); an
 /// analysed copy of another size gets them in proportion ([`SkeletonOptions::scaled`]).
 pub const SKELETON_OPTIONS: SkeletonOptions = SkeletonOptions {
+    background: BackgroundOptions { gain: 1.0, radius_px: 24.0, share: [0.6, 0.9] },
     centreline: CentrelineOptions { low_ratio: 0.5, min_hole_px: 30.0, max_hole_px: 0.0 },
     graph: GraphOptions { spur_widths: 3.0, spur_min_px: 6.0, bridge_px: 12.0, bridge_angle_deg: 35.0 },
     hierarchy: HierarchyOptions {
@@ -539,7 +541,7 @@ fn analyze_in_frame(
     // a large photo's peak is the Frangi stage's (photo, grey, vesselness), not every plane at once
     // (with `ridges=auto` the second pass makes the grey again rather than hold it through the first).
     let keep = control.capture == StageCapture::Keep;
-    let mut gray = Some(gray::rgb_to_gray(analysed));
+    let mut gray: Option<GrayF32> = None;
     // `ridges=auto`: a pass with each polarity, and the one whose branches are the longer in total
     // (ties: dark, the paper's). Its stage times are the sums over both passes.
     let polarities: &[RidgePolarity] = match options.frangi.polarity {
@@ -553,7 +555,20 @@ fn analyze_in_frame(
             control.check()?;
             t = Instant::now();
         }
-        let g = gray.take().unwrap_or_else(|| gray::rgb_to_gray(analysed));
+        // The skeleton model's pass reads the photo with its green background lifted
+        // ([`skeleton::background`]), in its vesselness and in its evidence alike.
+        let lifted = match options.model {
+            Model::Skeleton => {
+                let background = options.skeleton.scaled(analysed_scale(aw, ah)).background;
+                skeleton::background::lift_green_background(analysed, polarity, &background)
+            }
+            Model::Lines => None,
+        };
+        let seen = lifted.as_ref().unwrap_or(analysed);
+        let g = match (&lifted, gray.take()) {
+            (None, Some(g)) => g,
+            _ => gray::rgb_to_gray(seen),
+        };
         let frangi = vesselness::FrangiOptions { polarity, ..options.frangi.clone() };
         let vesselness = vesselness::frangi(&g, &frangi);
         if keep {
@@ -561,7 +576,7 @@ fn analyze_in_frame(
         }
         timings.vesselness += t.elapsed();
         control.check()?;
-        let run = find_in_vesselness(analysed, vesselness, polarity, options, control, &mut timings)?;
+        let run = find_in_vesselness(seen, vesselness, polarity, options, control, &mut timings)?;
         if best.as_ref().is_none_or(|b| run.found.total_length() > b.found.total_length()) {
             best = Some(run);
         }
@@ -614,6 +629,12 @@ fn analyze_in_frame(
     })
 }
 
+/// The skeleton model's lengths are pixels of a copy whose longest side is [`ANALYSIS_SIDE_PX`]: an
+/// analysed image `aw × ah` gets them times this.
+fn analysed_scale(aw: u32, ah: u32) -> f64 {
+    f64::from(aw.max(ah)) / f64::from(ANALYSIS_SIDE_PX)
+}
+
 /// One polarity's pass from the vesselness to the branches ([`find_in_vesselness`]).
 struct Run {
     polarity: RidgePolarity,
@@ -661,8 +682,7 @@ fn find_in_vesselness(
             let v = vesselness.as_ref().or(vesselness_for_skeleton.as_ref()).expect("kept for the skeleton model");
             // Its lengths are pixels of a copy whose longest side is ANALYSIS_SIDE_PX: a smaller
             // photo, or a full-resolution analysis, gets them in proportion.
-            let long_side = f64::from(aw.max(ah)) / f64::from(ANALYSIS_SIDE_PX);
-            let skeleton_options = options.skeleton.scaled(long_side);
+            let skeleton_options = options.skeleton.scaled(analysed_scale(aw, ah));
             let stop = || control.cancelled();
             let traced = skeleton::trace_branches(analysed, v, level, &options.size_filter, &skeleton_options, &stop)?;
             timings.branches += t.elapsed();

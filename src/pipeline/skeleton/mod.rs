@@ -1,7 +1,8 @@
 //! The skeleton model (DESIGN.md §5.4): curved branches and their hierarchy, traced along the
 //! vesselness's centrelines instead of fitted as straight Hough lines.
 //!
-//! Steps, one module each: [`centreline`] (hysteresis mask, its small holes filled if asked,
+//! Steps, one module each: [`background`] (the grey it filters: a green background lifted away
+//! from the wood in front of it, before the vesselness), [`centreline`] (hysteresis mask, its small holes filled if asked,
 //! thinning, local width) → [`graph`] (tips, junctions and paths; spurs pruned, gaps bridged) →
 //! [`hierarchy`] (a base per piece, the continuation rule at forks, order and parent, paths cut
 //! where they fold back) → [`simplify`] (polylines) → [`evidence`] (what is straight and man-made,
@@ -9,6 +10,7 @@
 //! path cut at a corner is judged whole too). [`trace_branches`] runs them in
 //! order.
 
+pub mod background;
 pub mod centreline;
 pub mod evidence;
 pub mod graph;
@@ -23,6 +25,7 @@ use super::branches::{Branch, normal_form};
 use super::components::{SizeFilterOptions, remove_small_components};
 use super::definitions::{GrayF32, Mask, Point};
 use super::error::PipelineError;
+use background::BackgroundOptions;
 use centreline::CentrelineOptions;
 use evidence::EvidenceOptions;
 use graph::{GraphOptions, NodeKind, SkeletonGraph};
@@ -31,6 +34,8 @@ use hierarchy::HierarchyOptions;
 /// Every tunable of the skeleton model; lengths are pixels of the analysed image.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SkeletonOptions {
+    /// The grey the vesselness is computed on.
+    pub background: BackgroundOptions,
     /// Hysteresis binarisation.
     pub centreline: CentrelineOptions,
     /// Spur pruning and gap bridging.
@@ -47,6 +52,7 @@ impl SkeletonOptions {
     pub fn scaled(&self, factor: f64) -> SkeletonOptions {
         let mut o = *self;
         let px = |v: f64| (v * factor).max(1.0);
+        o.background.radius_px = px(o.background.radius_px);
         o.centreline.min_hole_px *= factor * factor;
         o.centreline.max_hole_px *= factor * factor;
         o.graph.spur_min_px = px(o.graph.spur_min_px);
