@@ -558,11 +558,11 @@ fn analyze_in_frame(
         // The skeleton model's pass reads the photo with its green background lifted
         // ([`skeleton::background`]), in its vesselness and in its evidence alike.
         let lifted = match options.model {
-            Model::Skeleton => {
+            Model::Skeleton if u64::from(aw) * u64::from(ah) <= skeleton::background::MAX_LIFTED_PIXELS => {
                 let background = options.skeleton.scaled(analysed_scale(aw, ah)).background;
                 skeleton::background::lift_green_background(analysed, polarity, &background)
             }
-            Model::Lines => None,
+            Model::Skeleton | Model::Lines => None,
         };
         let seen = lifted.as_ref().unwrap_or(analysed);
         let g = match (&lifted, gray.take()) {

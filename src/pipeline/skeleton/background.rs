@@ -29,13 +29,20 @@ pub struct BackgroundOptions {
     /// Grey levels the grey moves per grey level of excess green (`2G − R − B`) where the window
     /// is green enough; 0 changes nothing.
     pub gain: f32,
-    /// Half the side of the square window round each pixel in which the green share is read,
-    /// pixels of the analysed image.
+    /// The square window round each pixel in which the green share is read reaches this many
+    /// pixels of the analysed image (rounded) to each side: `2·r + 1` pixels across.
     pub radius_px: f64,
     /// The green share of the window at which the lift starts, and at which it is whole (linear
     /// between), each in `[0, 1]`, the first below the second.
     pub share: [f32; 2],
 }
+
+/// The largest analysed image (pixels) whose background is lifted: the lifted copy of the photo
+/// and the window table cost 7 bytes a pixel more, which at a full-resolution analysis of a large
+/// photo is beyond the skeleton model's memory weight (`config::full_resolution_weight`: measured
+/// 26.8 MB a megapixel at 40 MP with the lift, 22.8 without, against 3 × 8). The `default`
+/// preset's 512-px analysis is 0.26 MP; a full-resolution analysis above 1 MP is not lifted.
+pub const MAX_LIFTED_PIXELS: u64 = 1 << 20;
 
 /// Columns [`lift_green_background`] skips together when none of their windows can be green enough.
 const CHUNK_PX: usize = 16;
@@ -74,7 +81,8 @@ fn direction(polarity: RidgePolarity) -> f32 {
 /// pass looking for ridges of `polarity` (module doc): each pixel's three channels by the same
 /// `gain · w · (2G − R − B)` (rounded, within 0–255), `w` from the share of green pixels in the
 /// window of `radius_px` round it ([`BackgroundOptions`]), so that the vesselness and the
-/// evidence's cross-sections read the same grey. `None` when nothing would move. The window sums
+/// evidence's cross-sections read the same grey. `None` for `both`, a gain of 0, an empty photo or
+/// one without a green pixel. The window sums
 /// come from a summed-area table: O(1) a pixel, whatever the radius.
 pub fn lift_green_background(
     photo: &RgbImage,

@@ -34,7 +34,7 @@ use hierarchy::HierarchyOptions;
 /// Every tunable of the skeleton model; lengths are pixels of the analysed image.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SkeletonOptions {
-    /// The grey the vesselness is computed on.
+    /// The photo the vesselness and the evidence read: its green background lifted.
     pub background: BackgroundOptions,
     /// Hysteresis binarisation.
     pub centreline: CentrelineOptions,
