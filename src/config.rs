@@ -233,7 +233,8 @@ pub const BYTES_PER_BUDGET_PIXEL: u64 = 8;
 /// within it) counts, by model: the peak of one is (measured, `plantbranch analyze --preset paper`
 /// on 40 MP under `/usr/bin/time -v`) 464 MB for a PNG and 557 MB for a progressive JPEG with the
 /// line model — 11.6 and 13.9 MB a megapixel, under 2 × 8 — and 913 MB (22.8 MB a megapixel,
-/// under 3 × 8) with the skeleton model, whose graph and width maps are full size too.
+/// under 3 × 8) with the skeleton model, whose graph and width maps are full size too (955 MB,
+/// 23.9 MB a megapixel, for a 4590×8700 PNG upscale of `original_image.jpg`, 2026-12-23).
 pub fn full_resolution_weight(model: Model) -> u64 {
     match model {
         Model::Lines => 2,

@@ -539,9 +539,11 @@ fn analyze_in_frame(
     }
     // Under `StageCapture::Discard` each plane is dropped once the next stage has read it, so that
     // a large photo's peak is the Frangi stage's (photo, grey, vesselness), not every plane at once
-    // (with `ridges=auto` the second pass makes the grey again rather than hold it through the first).
+    // (with `ridges=auto` the second pass makes its grey again rather than hold the first's).
     let keep = control.capture == StageCapture::Keep;
-    let mut gray: Option<GrayF32> = None;
+    // The skeleton model's lengths are pixels of a copy whose longest side is ANALYSIS_SIDE_PX: a
+    // smaller photo, or a full-resolution analysis, gets them in proportion.
+    let skeleton_options = options.skeleton.scaled(analysed_scale(aw, ah));
     // `ridges=auto`: a pass with each polarity, and the one whose branches are the longer in total
     // (ties: dark, the paper's). Its stage times are the sums over both passes.
     let polarities: &[RidgePolarity] = match options.frangi.polarity {
@@ -559,29 +561,23 @@ fn analyze_in_frame(
         // ([`skeleton::background`]), in its vesselness and in its evidence alike.
         let lifted = match options.model {
             Model::Skeleton if u64::from(aw) * u64::from(ah) <= skeleton::background::MAX_LIFTED_PIXELS => {
-                let background = options.skeleton.scaled(analysed_scale(aw, ah)).background;
-                skeleton::background::lift_green_background(analysed, polarity, &background)
+                skeleton::background::lift_green_background(analysed, polarity, &skeleton_options.background)
             }
             Model::Skeleton | Model::Lines => None,
         };
         let seen = lifted.as_ref().unwrap_or(analysed);
-        let g = match (&lifted, gray.take()) {
-            (None, Some(g)) => g,
-            _ => gray::rgb_to_gray(seen),
-        };
+        let g = gray::rgb_to_gray(seen);
         let frangi = vesselness::FrangiOptions { polarity, ..options.frangi.clone() };
         let vesselness = vesselness::frangi(&g, &frangi);
-        if keep {
-            gray = Some(g);
-        }
+        let g = keep.then_some(g);
         timings.vesselness += t.elapsed();
         control.check()?;
-        let run = find_in_vesselness(seen, vesselness, polarity, options, control, &mut timings)?;
+        let run = find_in_vesselness(seen, g, vesselness, polarity, options, &skeleton_options, control, &mut timings)?;
         if best.as_ref().is_none_or(|b| run.found.total_length() > b.found.total_length()) {
             best = Some(run);
         }
     }
-    let Run { polarity, level, vesselness, mask, filtered, found } = best.expect("at least one polarity");
+    let Run { polarity, level, gray, vesselness, mask, filtered, found } = best.expect("at least one polarity");
 
     let (sx, sy) = (f64::from(width) / f64::from(aw), f64::from(height) / f64::from(ah));
     let to_photo = |p: Point| Point::new((p.x + 0.5) * sx - 0.5, (p.y + 0.5) * sy - 0.5);
@@ -639,7 +635,9 @@ fn analysed_scale(aw: u32, ah: u32) -> f64 {
 struct Run {
     polarity: RidgePolarity,
     level: f32,
-    /// Kept under [`StageCapture::Keep`] only, as are `mask` and `filtered`.
+    /// The grey the pass filtered: kept under [`StageCapture::Keep`] only, as are `vesselness`,
+    /// `mask` and `filtered`.
+    gray: Option<GrayF32>,
     vesselness: Option<GrayF32>,
     mask: Option<Mask>,
     filtered: Option<Mask>,
@@ -647,16 +645,19 @@ struct Run {
 }
 
 /// Binarisation, size filter and the model's branches from the `vesselness` of one `polarity`,
-/// in the analysed frame.
+/// in the analysed frame; `gray` (what it was filtered from) and `skeleton` (the skeleton model's
+/// options scaled to the analysed image) as its caller has them.
+#[allow(clippy::too_many_arguments)]
 fn find_in_vesselness(
     analysed: &RgbImage,
+    gray: Option<GrayF32>,
     vesselness: GrayF32,
     polarity: RidgePolarity,
     options: &Options,
+    skeleton: &SkeletonOptions,
     control: &Control,
     timings: &mut StageTimings,
 ) -> Result<Run, PipelineError> {
-    let (aw, ah) = analysed.dimensions();
     let keep = control.capture == StageCapture::Keep;
     let t = Instant::now();
     let level = threshold::threshold_level(&vesselness, options.threshold);
@@ -680,11 +681,8 @@ fn find_in_vesselness(
         Model::Skeleton => {
             let t = Instant::now();
             let v = vesselness.as_ref().or(vesselness_for_skeleton.as_ref()).expect("kept for the skeleton model");
-            // Its lengths are pixels of a copy whose longest side is ANALYSIS_SIDE_PX: a smaller
-            // photo, or a full-resolution analysis, gets them in proportion.
-            let skeleton_options = options.skeleton.scaled(analysed_scale(aw, ah));
             let stop = || control.cancelled();
-            let traced = skeleton::trace_branches(analysed, v, level, &options.size_filter, &skeleton_options, &stop)?;
+            let traced = skeleton::trace_branches(analysed, v, level, &options.size_filter, skeleton, &stop)?;
             timings.branches += t.elapsed();
             Found {
                 branches: traced.branches,
@@ -698,7 +696,7 @@ fn find_in_vesselness(
     };
     // Under `StageCapture::Discard` a pass keeps only its branches: with `ridges=auto` the first
     // is held while the second runs (under `Keep`, its planes too: the stage dump's price).
-    Ok(Run { polarity, level, vesselness, mask, filtered: keep.then_some(filtered), found })
+    Ok(Run { polarity, level, gray, vesselness, mask, filtered: keep.then_some(filtered), found })
 }
 
 /// The branches a model found, in the analysed frame, and what it leaves for the stage dump.
@@ -860,6 +858,33 @@ mod tests {
         assert!(stages.filtered.pixels().any(|p| p[0] > 0), "the bar survives the size filter");
         assert!(!discarded.branches.is_empty());
         assert_eq!(kept.branches, discarded.branches);
+    }
+
+    #[test]
+    fn the_dumped_grey_is_the_one_the_chosen_pass_filtered() {
+        // A dark bar over a green ground, both polarities tried: each pass lifts the green its own
+        // way (brighter for dark ridges, darker for bright ones), and the dump shows the grey of
+        // the pass whose branches were taken, not the last pass's.
+        let photo = RgbImage::from_fn(160, 120, |x, y| {
+            let (x, y) = (f64::from(x), f64::from(y));
+            let arc = 20.0 + 0.5 * x + 0.006 * (x - 80.0).powi(2);
+            if (20.0..140.0).contains(&x) && (y - arc).abs() < 2.5 {
+                image::Rgb([70, 50, 30])
+            } else {
+                image::Rgb([60, 140, 50])
+            }
+        });
+        let mut o = Options::default_preset();
+        assert_eq!(o.model, Model::Skeleton);
+        o.frangi.polarity = RidgePolarity::Auto;
+        let a = analyze_with(&photo, &o, &Control { cancel: None, capture: StageCapture::Keep }).unwrap();
+        assert_eq!(a.polarity, RidgePolarity::Dark);
+        assert!(!a.branches.is_empty());
+        let background = o.skeleton.scaled(analysed_scale(160, 120)).background;
+        let lifted = skeleton::background::lift_green_background(&photo, RidgePolarity::Dark, &background);
+        // (`assert!`, not `assert_eq!`: a failure would print two 19 200-pixel planes.)
+        let dumped = a.stages.expect("kept").gray;
+        assert!(dumped == gray::rgb_to_gray(&lifted.expect("a green ground")), "not the dark pass's grey");
     }
 
     #[test]

@@ -113,8 +113,7 @@ pub fn lift_green_background(
         return None;
     }
     let r = options.radius_px.round().max(0.0) as usize;
-    let [from, to] = options.share;
-    let per_share = 1.0 / (to - from).max(f32::EPSILON);
+    let from = options.share[0];
     // Each column's window: its first and one-past-last column, and 1 / its width.
     let columns: Vec<(usize, usize, f32)> = (0..w)
         .map(|x| {
@@ -129,8 +128,8 @@ pub fn lift_green_background(
         let (y0, y1) = (y.saturating_sub(r), (y + r + 1).min(h));
         let (top, bottom) = (&table[y0 * stride..][..stride], &table[y1 * stride..][..stride]);
         let per_row = 1.0 / (y1 - y0) as f32;
-        for (c, ((columns, row), out)) in
-            columns.chunks(CHUNK_PX).zip(row.chunks(3 * CHUNK_PX)).zip(out.chunks_mut(3 * CHUNK_PX)).enumerate()
+        for ((columns, row), out) in
+            columns.chunks(CHUNK_PX).zip(row.chunks(3 * CHUNK_PX)).zip(out.chunks_mut(3 * CHUNK_PX))
         {
             // No window of these columns can be green enough when all of them together are not:
             // most of a photo without a green background is skipped so.
@@ -140,12 +139,11 @@ pub fn lift_green_background(
             if (green as f32) < from * ((y1 - y0) * narrowest) as f32 {
                 continue;
             }
-            debug_assert!(c * CHUNK_PX < w);
             for ((&(x0, x1, per_column), p), o) in columns.iter().zip(row.chunks_exact(3)).zip(out.chunks_exact_mut(3))
             {
                 let green = bottom[x1] + top[x0] - top[x1] - bottom[x0];
                 let share = green as f32 * per_column * per_row;
-                let k = ((share - from) * per_share).clamp(0.0, 1.0);
+                let k = weight(share, options.share);
                 if k > 0.0 {
                     moved(o, gain * k * excess_green([p[0], p[1], p[2]]));
                 }

@@ -2,13 +2,13 @@
 //! vesselness's centrelines instead of fitted as straight Hough lines.
 //!
 //! Steps, one module each: [`background`] (the grey it filters: a green background lifted away
-//! from the wood in front of it, before the vesselness), [`centreline`] (hysteresis mask, its small holes filled if asked,
-//! thinning, local width) → [`graph`] (tips, junctions and paths; spurs pruned, gaps bridged) →
-//! [`hierarchy`] (a base per piece, the continuation rule at forks, order and parent, paths cut
-//! where they fold back) → [`simplify`] (polylines) → [`evidence`] (what is straight and man-made,
-//! or too small, is not a branch; a path that runs from a ridge onto a step edge is cut there; a
-//! path cut at a corner is judged whole too). [`trace_branches`] runs them in
-//! order.
+//! from the wood in front of it, before the vesselness), [`centreline`] (hysteresis mask, its
+//! small holes filled if asked, thinning, local width) → [`graph`] (tips, junctions and paths;
+//! spurs pruned, gaps bridged) → [`hierarchy`] (a base per piece, the continuation rule at forks,
+//! order and parent, paths cut where they fold back) → [`simplify`] (polylines) → [`evidence`]
+//! (what is straight and man-made, or too small, is not a branch; a path that runs from a ridge
+//! onto a step edge is cut there; a path cut at a corner is judged whole too).
+//! [`trace_branches`] runs them in order.
 
 pub mod background;
 pub mod centreline;
