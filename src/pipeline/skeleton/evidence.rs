@@ -33,9 +33,10 @@
 //! path traced along a step edge — a rail against a white wall, a door frame, a pot's rim, the
 //! outline of a leaf against the wall, each side of a trunk too wide for the largest scale — has
 //! the centre between its two sides' brightness and the sides unlike each other. A path whose
-//! samples are mostly like that ([`is_edge`]) is dropped. A path that starts as a ridge and runs
-//! on along a step edge — a cane into a leaf and round its outline — keeps the ridge
-//! ([`ridge_prefix`]).
+//! samples are mostly like that ([`is_edge`]) is dropped. A path that is a ridge over a stretch
+//! and runs along step edges before or after it — a cane into a leaf and round its outline, a twig
+//! whose base and tip both lie in the outlines of the leaves there — keeps the ridge
+//! ([`ridge_run`]).
 //!
 //! A wire crosses the whole photo and every branch and pole it passes cuts it into pieces: a thin
 //! straight path whose line, drawn on to the borders, lies along the centreline is a piece of one
@@ -85,9 +86,9 @@ pub struct EvidenceOptions {
     /// A path standing alone that is at least this long, enters from the border and is straight is
     /// a pole ([`is_lone_pole`]); infinity keeps every path.
     pub lone_pole_px: f64,
-    /// A path dropped as a step edge ([`is_edge`]) whose part from its base to where it leaves the
-    /// ridge ([`ridge_prefix`]) is at least this long (and `min_branch_px`, and `min_aspect` of its
-    /// widths) is cut there, the two parts judged apart; infinity judges every path whole.
+    /// A path dropped as a step edge ([`is_edge`]) whose stretch along a ridge ([`ridge_run`]) is
+    /// at least this long (and `min_branch_px`, and `min_aspect` of its widths) is cut at either
+    /// end of it, the parts judged apart; infinity judges every path whole.
     pub ridge_prefix_px: f64,
     /// A straight path at most this wide whose line runs along the centreline across the photo
     /// for `wire_cover` of its length is a piece of a wire ([`is_wire`]), and does not count as a
@@ -284,22 +285,24 @@ fn edge_share(points: &[Point], photo: &RgbImage, width_px: f64) -> Option<f64> 
     (!sections.is_empty()).then(|| edge as f64 / sections.len() as f64)
 }
 
-/// Where a path that [`is_edge`] drops stops being a ridge: the index, counted from its base
-/// (`pixels`, `width_px` wide in the analysed `photo`), one past the last pixel of the prefix in which ridge
-/// cross-sections most outweigh edge-like ones (each ridge section counts `max_edge_share`, each
-/// edge-like one `1 − max_edge_share`, so the prefix is at most `max_edge_share` edge-like and
-/// what follows more). `None` when that prefix is shorter than `min_px`, the path is not an edge
-/// by these sections, it has fewer than 8 pixels, or `max_edge_share` is 1 or more. A shoot that runs into a leaf and round its outline, a root that ends along a case's
-/// edge: the part before is wood, and dropped as a whole it goes with the outline. The
-/// cross-sections are [`is_edge`]'s, read at every second pixel, each across the chord of the
-/// pixels 3 before and 3 after it.
-pub fn ridge_prefix(
+/// Where a path that [`is_edge`] drops is a ridge: the pixels `start..end` of it (`pixels`, from
+/// its base, `width_px` wide in the analysed `photo`) over which ridge cross-sections most
+/// outweigh edge-like ones (each ridge section counts `max_edge_share`, each edge-like one
+/// `1 − max_edge_share`, so the stretch is at most `max_edge_share` edge-like and what lies on
+/// either side of it more). `None` when that stretch is shorter than `min_px`, the path is not an
+/// edge by these sections, it has fewer than 8 pixels, or `max_edge_share` is 1 or more. A shoot
+/// that runs into a leaf and round its outline, a root that ends along a case's edge, a twig whose
+/// base and tip both lie in the outlines of the leaves at them: the stretch is wood, and dropped
+/// as a whole it goes with the outlines. The cross-sections are [`is_edge`]'s, read at every
+/// second pixel, each across the chord of the pixels 3 before and 3 after it. When several
+/// stretches score the same, the one nearest the base.
+pub fn ridge_run(
     pixels: &[[u32; 2]],
     photo: &RgbImage,
     width_px: f64,
     min_px: f64,
     options: &EvidenceOptions,
-) -> Option<usize> {
+) -> Option<(usize, usize)> {
     let m = options.max_edge_share;
     if m >= 1.0 || pixels.len() < 8 {
         return None;
@@ -307,7 +310,11 @@ pub fn ridge_prefix(
     let side = width_px.max(2.0);
     let at = |i: usize| Point::new(f64::from(pixels[i][0]), f64::from(pixels[i][1]));
     const HALF: usize = 3;
-    let (mut score, mut best, mut best_at, mut edges, mut sections) = (0.0f64, 0.0f64, 0usize, 0usize, 0usize);
+    let (mut edges, mut sections) = (0usize, 0usize);
+    // The best-scoring stretch of sections (Kadane): `run` is the one ending at the section read
+    // last, with its first pixel.
+    let (mut run, mut run_start) = (0.0f64, 0usize);
+    let (mut best, mut best_range) = (0.0f64, (0usize, 0usize));
     for i in (0..pixels.len()).step_by(2) {
         let (a, b) = (at(i.saturating_sub(HALF)), at((i + HALF).min(pixels.len() - 1)));
         let length = a.distance(b);
@@ -318,13 +325,17 @@ pub fn ridge_prefix(
         let edge = is_edge_section(cross_section(photo, at(i), normal, side));
         sections += 1;
         edges += usize::from(edge);
-        score += if edge { -(1.0 - m) } else { m };
-        if score > best {
-            (best, best_at) = (score, i);
+        if run <= 0.0 {
+            (run, run_start) = (0.0, i);
+        }
+        run += if edge { -(1.0 - m) } else { m };
+        if run > best {
+            (best, best_range) = (run, (run_start, i + 1));
         }
     }
     let edge_like = sections > 0 && edges as f64 > m * sections as f64;
-    (edge_like && best_at > 0 && path_length(&pixels[..=best_at]) >= min_px).then_some(best_at + 1)
+    let (start, end) = best_range;
+    (edge_like && end > start + 1 && path_length(&pixels[start..end]) >= min_px).then_some((start, end))
 }
 
 /// [`cut_step_edges`] leaves this many pixels of a cut edge at each of its ends: the fork it left
@@ -661,20 +672,47 @@ pub(super) mod tests {
         (photo, (50..=140).rev().map(|y| [100, y]).collect())
     }
 
+    /// A light wall (200 × 220) with a 3-px dark twig at x = 99..=101 from y = 150 up to y = 120,
+    /// a dark leaf below it (x < 100, y > 150) and one above (x > 100, y < 120); its centreline
+    /// runs from y = 175 up the lower leaf's edge, the twig and the upper leaf's edge to y = 90
+    /// (shorter than `man_made_px`: not a straight pole).
+    pub(in crate::pipeline::skeleton) fn twig_between_two_leaves() -> (RgbImage, Vec<[u32; 2]>) {
+        let photo = RgbImage::from_fn(200, 220, |x, y| {
+            let dark =
+                (y > 150 && x < 100) || (y < 120 && x > 100) || ((120..=150).contains(&y) && (99..=101).contains(&x));
+            if dark { image::Rgb([40, 60, 30]) } else { image::Rgb([220, 220, 215]) }
+        });
+        (photo, (90..=175).rev().map(|y| [100, y]).collect())
+    }
+
+    #[test]
+    fn a_twig_whose_ends_lie_along_leaf_edges_is_a_ridge_between_them() {
+        let (photo, pixels) = twig_between_two_leaves();
+        let points: Vec<Point> = pixels.iter().map(|p| Point::new(f64::from(p[0]), f64::from(p[1]))).collect();
+        assert!(is_edge(&points, &photo, 3.0, &OPTIONS), "judged whole, the twig goes with the outlines");
+        let (start, end) = ridge_run(&pixels, &photo, 3.0, 15.0, &OPTIONS).expect("a ridge between the leaves");
+        // The twig is pixels 25..=55 (y 150..=120); the sections read 3 px out on either side.
+        let (from, to) = (pixels[start][1], pixels[end - 1][1]);
+        assert!((146..=154).contains(&from) && (116..=124).contains(&to), "the stretch y = {from}..{to}");
+        assert!(!is_edge(&points[start..end], &photo, 3.0, &OPTIONS));
+        assert!(is_edge(&points[..start], &photo, 3.0, &OPTIONS) && is_edge(&points[end..], &photo, 3.0, &OPTIONS));
+    }
+
     #[test]
     fn a_shoot_that_runs_on_along_a_leaf_s_edge_is_a_ridge_up_to_the_leaf() {
         let (photo, pixels) = shoot_into_a_leaf();
         let points: Vec<Point> = pixels.iter().map(|p| Point::new(f64::from(p[0]), f64::from(p[1]))).collect();
         assert!(is_edge(&points, &photo, 3.0, &OPTIONS), "judged whole, the shoot goes with the outline");
-        let end = ridge_prefix(&pixels, &photo, 3.0, 15.0, &OPTIONS).expect("a ridge before the leaf");
+        let (start, end) = ridge_run(&pixels, &photo, 3.0, 15.0, &OPTIONS).expect("a ridge before the leaf");
+        assert_eq!(start, 0, "the shoot starts at the path's base");
         // The shoot is pixels 0..=40 (y 140..=100); the sections read 3 px out on either side.
         let y = pixels[end - 1][1];
         assert!((96..=104).contains(&y), "cut at y = {y}");
         assert!(is_edge(&points[end..], &photo, 3.0, &OPTIONS) && !is_edge(&points[..end], &photo, 3.0, &OPTIONS));
         // Too short a prefix, a path that is a ridge all along, and the rule off: no cut.
-        assert_eq!(ridge_prefix(&pixels, &photo, 3.0, 60.0, &OPTIONS), None);
-        assert_eq!(ridge_prefix(&pixels[..60], &photo, 3.0, 15.0, &OPTIONS), None);
-        assert_eq!(ridge_prefix(&pixels, &photo, 3.0, 15.0, &EvidenceOptions { max_edge_share: 1.0, ..OPTIONS }), None);
+        assert_eq!(ridge_run(&pixels, &photo, 3.0, 60.0, &OPTIONS), None);
+        assert_eq!(ridge_run(&pixels[..60], &photo, 3.0, 15.0, &OPTIONS), None);
+        assert_eq!(ridge_run(&pixels, &photo, 3.0, 15.0, &EvidenceOptions { max_edge_share: 1.0, ..OPTIONS }), None);
     }
 
     #[test]

@@ -198,14 +198,15 @@ fn kept_hierarchy(
     (keep, parent, order)
 }
 
-/// `traced` with each path that only the step-edge rule drops ([`evidence::is_edge`]) cut where
-/// it stops being a ridge ([`evidence::ridge_prefix`]) when what lies before is at least
-/// `ridge_prefix_px` long (and the length rules' minimum): the tail grows from the part before it,
-/// and both are judged on their own; returned with whether each path is such a tail (no branch
-/// of its prefix: a pole running onto a frame's edge does not gain a branch by the cut), and,
-/// when nothing was cut, the verdict it read on them (every path allowed). A cane running up into
-/// a vine's leaves and round a leaf's outline, a side branch ending in a blade's edge, a root along
-/// a case's edge: judged whole, the wood went with the outline.
+/// `traced` with each path that only the step-edge rule drops ([`evidence::is_edge`]) cut at the
+/// ends of its stretch along a ridge ([`evidence::ridge_run`]) when that is at least
+/// `ridge_prefix_px` long (and the length rules' minimum): each part grows from the one before it,
+/// and all are judged on their own; returned with whether each path is such a later part (no
+/// branch of the part before: a pole running onto a frame's edge does not gain a branch by the
+/// cut), and, when nothing was cut, the verdict it read on them (every path allowed). A cane
+/// running up into a vine's leaves and round a leaf's outline, a side branch ending in a blade's
+/// edge, a twig traced from the outline of a leaf at its base, a root along a case's edge: judged
+/// whole, the wood went with the outline.
 fn trim_edge_tails(
     traced: Vec<hierarchy::TracedBranch>,
     photo: &RgbImage,
@@ -219,19 +220,28 @@ fn trim_edge_tails(
         return (traced, vec![false; n], None);
     }
     let judged = Judged::new(&traced, photo, width, stride, ev, Some(centreline), &[], |_| true);
-    let mut cuts: Vec<Option<usize>> = (0..traced.len())
+    // Each path's cuts, pixel indices from its base: before and after its ridge stretch.
+    let cuts: Vec<Vec<usize>> = (0..traced.len())
         .map(|k| {
             let w = judged.mean_width[k];
             let min_px = ev.ridge_prefix_px.max(ev.min_branch_px).max(ev.min_aspect * w);
-            judged.edge_only[k].then(|| evidence::ridge_prefix(&traced[k].pixels, photo, w, min_px, ev)).flatten()
+            let n = traced[k].pixels.len();
+            judged.edge_only[k]
+                .then(|| evidence::ridge_run(&traced[k].pixels, photo, w, min_px, ev))
+                .flatten()
+                .map_or_else(Vec::new, |(start, end)| [start, end].into_iter().filter(|&c| c > 0 && c < n).collect())
         })
         .collect();
-    if cuts.iter().all(Option::is_none) {
+    if cuts.iter().all(Vec::is_empty) {
         let n = traced.len();
         return (traced, vec![false; n], Some(judged));
     }
-    let (pieces, origin) = hierarchy::split_paths(&traced, |k, _| cuts[k].take());
-    // Only a cut path has two pieces, its prefix first, then the tail.
+    // `split_paths` asks again of what is left beyond each cut.
+    let (pieces, origin) = hierarchy::split_paths(&traced, |k, rest| {
+        let done = traced[k].pixels.len() - rest.len();
+        cuts[k].iter().find(|&&c| c > done).map(|&c| c - done)
+    });
+    // Only a cut path has several pieces, from its base on: each after the first is a later part.
     let tails = (0..pieces.len()).map(|i| i > 0 && origin[i - 1] == origin[i]).collect();
     (pieces, tails, None)
 }
@@ -388,6 +398,26 @@ mod tests {
         assert_eq!(Judged::new(&cut, &photo, &width, 200, &ev, None, &tails, |_| true).keep, [true, false]);
         let off = EvidenceOptions { ridge_prefix_px: f64::INFINITY, ..ev };
         assert_eq!(trim_edge_tails(traced, &photo, &Mask::new(200, 160), &width, 200, &off).0.len(), 1);
+    }
+
+    #[test]
+    fn a_path_dropped_as_an_edge_keeps_the_ridge_between_its_outlines() {
+        // A dark twig up a light wall between two leaves, its path traced from the lower leaf's edge
+        // to the upper one's: three parts, each growing from the one before, the twig kept alone.
+        let (photo, pixels) = evidence::tests::twig_between_two_leaves();
+        let width = vec![3.0f32; 200 * 220];
+        let ev = crate::pipeline::SKELETON_OPTIONS.evidence;
+        let traced = vec![TracedBranch { pixels, order: 0, parent: None }];
+        assert_eq!(Judged::new(&traced, &photo, &width, 200, &ev, None, &[], |_| true).keep, [false]);
+        let (cut, tails, _) = trim_edge_tails(traced, &photo, &Mask::new(200, 220), &width, 200, &ev);
+        assert_eq!(tails, [false, true, true]);
+        assert_eq!(
+            cut.iter().map(|c| (c.parent, c.order)).collect::<Vec<_>>(),
+            [(None, 0), (Some(0), 1), (Some(1), 2)]
+        );
+        assert_eq!(Judged::new(&cut, &photo, &width, 200, &ev, None, &tails, |_| true).keep, [false, true, false]);
+        let twig = &cut[1].pixels;
+        assert!((146..=154).contains(&twig[0][1]) && (116..=124).contains(&twig[twig.len() - 1][1]));
     }
 
     #[test]
