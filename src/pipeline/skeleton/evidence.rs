@@ -289,13 +289,16 @@ fn edge_share(points: &[Point], photo: &RgbImage, width_px: f64) -> Option<f64> 
 /// its base, `width_px` wide in the analysed `photo`) over which ridge cross-sections most
 /// outweigh edge-like ones (each ridge section counts `max_edge_share`, each edge-like one
 /// `1 − max_edge_share`, so the stretch is at most `max_edge_share` edge-like and what lies on
-/// either side of it more). `None` when that stretch is shorter than `min_px`, the path is not an
+/// either side of it at least as much; a stretch ending one pixel short of the path's end runs to
+/// it). `None` when that stretch is shorter than `min_px`, the path is not an
 /// edge by these sections, it has fewer than 8 pixels, or `max_edge_share` is 1 or more. A shoot
 /// that runs into a leaf and round its outline, a root that ends along a case's edge, a twig whose
 /// base and tip both lie in the outlines of the leaves at them: the stretch is wood, and dropped
 /// as a whole it goes with the outlines. The cross-sections are [`is_edge`]'s, read at every
 /// second pixel, each across the chord of the pixels 3 before and 3 after it. When several
-/// stretches score the same, the one nearest the base.
+/// stretches score the same, the one nearest the base, and the longest of those that start
+/// there: a base as edge-like as it is ridge-like stays with the wood, so that a path whose
+/// ridge starts at its base is cut where [`is_edge`]'s prefix rule of 2026-12-22 cut it.
 pub fn ridge_run(
     pixels: &[[u32; 2]],
     photo: &RgbImage,
@@ -310,32 +313,47 @@ pub fn ridge_run(
     let side = width_px.max(2.0);
     let at = |i: usize| Point::new(f64::from(pixels[i][0]), f64::from(pixels[i][1]));
     const HALF: usize = 3;
-    let (mut edges, mut sections) = (0usize, 0usize);
-    // The best-scoring stretch of sections (Kadane): `run` is the one ending at the section read
-    // last, with its first pixel.
-    let (mut run, mut run_start) = (0.0f64, 0usize);
-    let (mut best, mut best_range) = (0.0f64, (0usize, 0usize));
-    for i in (0..pixels.len()).step_by(2) {
-        let (a, b) = (at(i.saturating_sub(HALF)), at((i + HALF).min(pixels.len() - 1)));
-        let length = a.distance(b);
-        if length < 1e-9 {
-            continue;
-        }
-        let normal = (-(b.y - a.y) / length, (b.x - a.x) / length);
-        let edge = is_edge_section(cross_section(photo, at(i), normal, side));
-        sections += 1;
-        edges += usize::from(edge);
-        if run <= 0.0 {
+    // Each section's pixel and whether it is edge-like.
+    let sections: Vec<(usize, bool)> = (0..pixels.len())
+        .step_by(2)
+        .filter_map(|i| {
+            let (a, b) = (at(i.saturating_sub(HALF)), at((i + HALF).min(pixels.len() - 1)));
+            let length = a.distance(b);
+            let normal = (-(b.y - a.y) / length, (b.x - a.x) / length);
+            (length >= 1e-9).then(|| (i, is_edge_section(cross_section(photo, at(i), normal, side))))
+        })
+        .collect();
+    let edges = sections.iter().filter(|s| s.1).count();
+    if sections.is_empty() || edges as f64 <= m * sections.len() as f64 {
+        return None;
+    }
+    let (start, mut end) = best_stretch(&sections, m)?;
+    // The last section of a path of an even number of pixels is one short of its end.
+    if end + 1 >= pixels.len() {
+        end = pixels.len();
+    }
+    (end > start + 1 && path_length(&pixels[start..end]) >= min_px).then_some((start, end))
+}
+
+/// The pixels `start..end` spanned by the consecutive `sections` (each a pixel index and whether
+/// it is edge-like) whose scores, `m` a ridge section and `m − 1` an edge-like one, have the
+/// largest sum (Kadane's algorithm), `end` one past the last section's pixel; `None` when no
+/// sum is above 0. Of stretches with the same sum the first, as long as it can be towards the
+/// first section: a stretch restarts only after a part that sums below 0.
+fn best_stretch(sections: &[(usize, bool)], m: f64) -> Option<(usize, usize)> {
+    // `run`: the sum of the stretch that ends at the section read last, with its first pixel.
+    let (mut run, mut run_start) = (0.0f64, sections.first()?.0);
+    let mut best: Option<(f64, (usize, usize))> = None;
+    for &(i, edge) in sections {
+        if run < 0.0 {
             (run, run_start) = (0.0, i);
         }
-        run += if edge { -(1.0 - m) } else { m };
-        if run > best {
-            (best, best_range) = (run, (run_start, i + 1));
+        run += if edge { m - 1.0 } else { m };
+        if run > best.map_or(0.0, |b| b.0) {
+            best = Some((run, (run_start, i + 1)));
         }
     }
-    let edge_like = sections > 0 && edges as f64 > m * sections as f64;
-    let (start, end) = best_range;
-    (edge_like && end > start + 1 && path_length(&pixels[start..end]) >= min_px).then_some((start, end))
+    best.map(|b| b.1)
 }
 
 /// [`cut_step_edges`] leaves this many pixels of a cut edge at each of its ends: the fork it left
@@ -699,6 +717,20 @@ pub(super) mod tests {
     }
 
     #[test]
+    fn the_best_stretch_keeps_a_base_as_edge_like_as_ridge_like() {
+        let sections = |pattern: &str| pattern.bytes().enumerate().map(|(k, c)| (2 * k, c == b'E')).collect::<Vec<_>>();
+        // R E R R R, then an outline: the base's E is offset by the R before it (sum 0 there).
+        assert_eq!(best_stretch(&sections("RERRREEEEEE"), 0.5), Some((0, 9)));
+        assert_eq!(best_stretch(&sections("RERERERREEEEEEEE"), 0.5), Some((0, 15)));
+        // An outline first: the stretch starts after it, and ends before the next one.
+        assert_eq!(best_stretch(&sections("EEERRRREEEE"), 0.5), Some((6, 13)));
+        // Two stretches of the same sum: the first.
+        assert_eq!(best_stretch(&sections("RRREEEEERRR"), 0.5), Some((0, 5)));
+        assert_eq!(best_stretch(&sections("EEEE"), 0.5), None);
+        assert_eq!(best_stretch(&[], 0.5), None);
+    }
+
+    #[test]
     fn a_shoot_that_runs_on_along_a_leaf_s_edge_is_a_ridge_up_to_the_leaf() {
         let (photo, pixels) = shoot_into_a_leaf();
         let points: Vec<Point> = pixels.iter().map(|p| Point::new(f64::from(p[0]), f64::from(p[1]))).collect();
@@ -709,7 +741,7 @@ pub(super) mod tests {
         let y = pixels[end - 1][1];
         assert!((96..=104).contains(&y), "cut at y = {y}");
         assert!(is_edge(&points[end..], &photo, 3.0, &OPTIONS) && !is_edge(&points[..end], &photo, 3.0, &OPTIONS));
-        // Too short a prefix, a path that is a ridge all along, and the rule off: no cut.
+        // Too short a stretch, a path that is a ridge all along, and the rule off: no cut.
         assert_eq!(ridge_run(&pixels, &photo, 3.0, 60.0, &OPTIONS), None);
         assert_eq!(ridge_run(&pixels[..60], &photo, 3.0, 15.0, &OPTIONS), None);
         assert_eq!(ridge_run(&pixels, &photo, 3.0, 15.0, &EvidenceOptions { max_edge_share: 1.0, ..OPTIONS }), None);

@@ -6,8 +6,9 @@
 //! small holes filled if asked, thinning, local width) → [`graph`] (tips, junctions and paths;
 //! spurs pruned, gaps bridged) → [`hierarchy`] (a base per piece, the continuation rule at forks,
 //! order and parent, paths cut where they fold back) → [`simplify`] (polylines) → [`evidence`]
-//! (what is straight and man-made, or too small, is not a branch; a path that runs from a ridge
-//! onto a step edge is cut there; a path cut at a corner is judged whole too).
+//! (what is straight and man-made, or too small, is not a branch; a path that is a ridge over a
+//! stretch and a step edge before or after it is cut at the stretch's ends; a path cut at a
+//! corner is judged whole too).
 //! [`trace_branches`] runs them in order.
 
 pub mod background;
