@@ -298,7 +298,7 @@ fn edge_share(points: &[Point], photo: &RgbImage, width_px: f64) -> Option<f64> 
 /// second pixel, each across the chord of the pixels 3 before and 3 after it. When several
 /// stretches score the same, the one nearest the base, and the longest of those that start
 /// there: a base as edge-like as it is ridge-like stays with the wood, so that a path whose
-/// ridge starts at its base is cut where [`is_edge`]'s prefix rule of 2026-12-22 cut it.
+/// ridge starts at its base is cut where the prefix rule of 2026-12-22 (`ridge_prefix`) cut it.
 pub fn ridge_run(
     pixels: &[[u32; 2]],
     photo: &RgbImage,
@@ -319,8 +319,10 @@ pub fn ridge_run(
         .filter_map(|i| {
             let (a, b) = (at(i.saturating_sub(HALF)), at((i + HALF).min(pixels.len() - 1)));
             let length = a.distance(b);
-            let normal = (-(b.y - a.y) / length, (b.x - a.x) / length);
-            (length >= 1e-9).then(|| (i, is_edge_section(cross_section(photo, at(i), normal, side))))
+            (length >= 1e-9).then(|| {
+                let normal = (-(b.y - a.y) / length, (b.x - a.x) / length);
+                (i, is_edge_section(cross_section(photo, at(i), normal, side)))
+            })
         })
         .collect();
     let edges = sections.iter().filter(|s| s.1).count();
