@@ -572,7 +572,10 @@ fn analyze_in_frame(
         let g = keep.then_some(g);
         timings.vesselness += t.elapsed();
         control.check()?;
-        let run = find_in_vesselness(seen, g, vesselness, polarity, options, &skeleton_options, control, &mut timings)?;
+        let run = Run {
+            gray: g,
+            ..find_in_vesselness(seen, vesselness, polarity, options, &skeleton_options, control, &mut timings)?
+        };
         if best.as_ref().is_none_or(|b| run.found.total_length() > b.found.total_length()) {
             best = Some(run);
         }
@@ -645,12 +648,10 @@ struct Run {
 }
 
 /// Binarisation, size filter and the model's branches from the `vesselness` of one `polarity`,
-/// in the analysed frame; `gray` (what it was filtered from) and `skeleton` (the skeleton model's
-/// options scaled to the analysed image) as its caller has them.
-#[allow(clippy::too_many_arguments)]
+/// in the analysed frame, `skeleton` the skeleton model's options scaled to it; the run's `gray`
+/// is the caller's to set (none here).
 fn find_in_vesselness(
     analysed: &RgbImage,
-    gray: Option<GrayF32>,
     vesselness: GrayF32,
     polarity: RidgePolarity,
     options: &Options,
@@ -696,7 +697,7 @@ fn find_in_vesselness(
     };
     // Under `StageCapture::Discard` a pass keeps only its branches: with `ridges=auto` the first
     // is held while the second runs (under `Keep`, its planes too: the stage dump's price).
-    Ok(Run { polarity, level, gray, vesselness, mask, filtered: keep.then_some(filtered), found })
+    Ok(Run { polarity, level, gray: None, vesselness, mask, filtered: keep.then_some(filtered), found })
 }
 
 /// The branches a model found, in the analysed frame, and what it leaves for the stage dump.
