@@ -8,7 +8,7 @@ use plantbranch::pipeline::skeleton::SkeletonOptions;
 
 /// Every tunable: its name and how a value is written into [`SkeletonOptions`].
 type Setter = fn(&mut SkeletonOptions, f64);
-const TUNABLES: [(&str, Setter); 33] = [
+const TUNABLES: [(&str, Setter); 34] = [
     ("skeleton.background.gain", |s, v| s.background.gain = v as f32),
     ("skeleton.background.radius_px", |s, v| s.background.radius_px = v),
     ("skeleton.centreline.low_ratio", |s, v| s.centreline.low_ratio = v as f32),
@@ -39,6 +39,7 @@ const TUNABLES: [(&str, Setter); 33] = [
     ("skeleton.evidence.max_edge_share", |s, v| s.evidence.max_edge_share = v),
     ("skeleton.evidence.cut_edge_share", |s, v| s.evidence.cut_edge_share = v),
     ("skeleton.evidence.lone_pole_px", |s, v| s.evidence.lone_pole_px = v),
+    ("skeleton.evidence.ground_tilt_deg", |s, v| s.evidence.ground_tilt_deg = v),
     ("skeleton.evidence.ridge_prefix_px", |s, v| s.evidence.ridge_prefix_px = v),
     ("skeleton.evidence.wire_width_px", |s, v| s.evidence.wire_width_px = v),
     ("skeleton.evidence.wire_cover", |s, v| s.evidence.wire_cover = v),

@@ -190,6 +190,7 @@ pub const SKELETON_OPTIONS: SkeletonOptions = SkeletonOptions {
         ridge_prefix_px: 15.0,
         wire_width_px: 3.0,
         wire_cover: 0.45,
+        ground_tilt_deg: 30.0,
     },
 };
 

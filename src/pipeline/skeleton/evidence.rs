@@ -41,6 +41,10 @@
 //! A wire crosses the whole photo and every branch and pole it passes cuts it into pieces: a thin
 //! straight path whose line, drawn on to the borders, lies along the centreline is a piece of one
 //! ([`is_wire`]), not a branch, and no branch of the pole it leaves.
+//!
+//! A plant grows up from the ground and nothing of it reaches below its foot: a level path that
+//! passes under the foot of a rising stem, with the tree all above it, is the ground it stands on
+//! (the soil along a pot's rim, [`is_ground_line`]), judged once the trees are known.
 
 use image::{Luma, RgbImage};
 
@@ -96,6 +100,9 @@ pub struct EvidenceOptions {
     pub wire_width_px: f64,
     /// See `wire_width_px`; outside (0, 1] no path is a wire.
     pub wire_cover: f64,
+    /// A path that passes under the foot of a rising tree and lies within this angle of level
+    /// there is the ground the tree stands on ([`is_ground_line`]); below 0 no path is.
+    pub ground_tilt_deg: f64,
 }
 
 /// Largest distance of `points` from the chord `points[0]`–last, pixels.
@@ -189,6 +196,66 @@ pub fn is_lone_pole(points: &[Point], photo: &RgbImage, options: &EvidenceOption
     let samples = sample(points, 1.0);
     let trim = samples.len() / 10;
     is_straight(&samples[trim..samples.len() - trim], options.straight_share)
+}
+
+/// The share of a ground line's length that must lie on either side of the foot it passes under.
+pub const GROUND_SIDE_SHARE: f64 = 0.25;
+
+/// The unit direction in which `pixels` (a path from its base) leaves its base, read over its
+/// first `reach` pixels (or half of them); `None` for a path of one pixel.
+fn leaving_direction(pixels: &[[u32; 2]], reach: usize) -> Option<(f64, f64)> {
+    let n = pixels.len();
+    let reach = reach.min(n / 2).max(1).min(n - 1);
+    let (a, b) = (pixels[0], *pixels.get(reach)?);
+    let (dx, dy) = (f64::from(b[0]) - f64::from(a[0]), f64::from(b[1]) - f64::from(a[1]));
+    let len = dx.hypot(dy);
+    (len > 0.0).then(|| (dx / len, dy / len))
+}
+
+/// Whether `pixels` (a path of the centreline) is the ground a tree stands on — the soil along a
+/// pot's rim, the line where a bed or a table meets the wall — rather than a branch: it passes
+/// under the tree's foot (`stem`'s first pixel, the base of a tree whose stem is `stem_width_px`
+/// wide), within that width (and 2 px) of it, with at least [`GROUND_SIDE_SHARE`] of its pixels on
+/// either side; it lies within `ground_tilt_deg` of level there (over `reach_px` pixels each way,
+/// the stem's rise over its first `reach_px`), and neither of its ends lies higher than that slope
+/// from the foot (a pot's rim seen from above is a flat arc; scaffolds or twigs leaving a foot
+/// level rise from it); and the stem rises from it
+/// (within 45° of straight up; rows grow downwards). A plant grows up from the ground and no
+/// branch leaves its very foot level to both sides; what passes there is where it stands. Asked
+/// of upright photos only by nature of the rule: a root system on paper grows down from its seed.
+pub fn is_ground_line(
+    pixels: &[[u32; 2]],
+    stem: &[[u32; 2]],
+    stem_width_px: f64,
+    reach_px: usize,
+    options: &EvidenceOptions,
+) -> bool {
+    if !(0.0..).contains(&options.ground_tilt_deg) || pixels.len() < 3 || stem.len() < 2 {
+        return false;
+    }
+    let Some((_, rise_y)) = leaving_direction(stem, reach_px) else { return false };
+    if rise_y > -std::f64::consts::FRAC_1_SQRT_2 {
+        return false;
+    }
+    let foot = stem[0];
+    let dist2 = |p: &[u32; 2]| {
+        let (dx, dy) = (f64::from(p[0]) - f64::from(foot[0]), f64::from(p[1]) - f64::from(foot[1]));
+        dx * dx + dy * dy
+    };
+    let (i, nearest) =
+        pixels.iter().enumerate().map(|(i, p)| (i, dist2(p))).min_by(|a, b| a.1.total_cmp(&b.1)).expect("pixels");
+    let n = pixels.len();
+    let side = (GROUND_SIDE_SHARE * n as f64).ceil() as usize;
+    if nearest.sqrt() > stem_width_px.max(2.0) || i < side || n - 1 - i < side {
+        return false;
+    }
+    let (a, b) = (pixels[i.saturating_sub(reach_px)], pixels[(i + reach_px).min(n - 1)]);
+    let (dx, dy) = (f64::from(b[0]) - f64::from(a[0]), f64::from(b[1]) - f64::from(a[1]));
+    let slope = options.ground_tilt_deg.to_radians().tan();
+    // Nor does it rise towards either end more steeply: branches leaving the foot rise from it.
+    let rises =
+        |e: [u32; 2]| f64::from(foot[1]) - f64::from(e[1]) > slope * (f64::from(e[0]) - f64::from(foot[0])).abs();
+    dy.abs().atan2(dx.abs()).to_degrees() <= options.ground_tilt_deg && !rises(pixels[0]) && !rises(pixels[n - 1])
 }
 
 /// Whether `points` (a path of the `centreline`, `width_px` wide) is a piece of a wire: at most
@@ -544,7 +611,48 @@ pub(super) mod tests {
         ridge_prefix_px: 15.0,
         wire_width_px: 3.0,
         wire_cover: 0.45,
+        ground_tilt_deg: 30.0,
     };
+
+    /// Pixels from `a` to `b`, one a step along the longer axis.
+    fn segment(a: [i32; 2], b: [i32; 2]) -> Vec<[u32; 2]> {
+        let n = (b[0] - a[0]).abs().max((b[1] - a[1]).abs()).max(1);
+        (0..=n)
+            .map(|i| {
+                let at =
+                    |u: i32, v: i32| (f64::from(u) + f64::from(v - u) * f64::from(i) / f64::from(n)).round() as u32;
+                [at(a[0], b[0]), at(a[1], b[1])]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_level_line_under_a_rising_stem_is_the_ground_a_rising_or_one_sided_or_steep_one_is_not() {
+        // A stem rising from (100, 150) to (100, 40), 4 px wide; lines through or near its foot.
+        let stem = segment([100, 150], [100, 40]);
+        let ground = |a: [i32; 2], b: [i32; 2]| is_ground_line(&segment(a, b), &stem, 4.0, 12, &OPTIONS);
+        assert!(ground([40, 151], [160, 151]), "a pot's rim under the foot");
+        assert!(ground([40, 160], [160, 144]), "tilted 8 degrees");
+        let rim: Vec<[u32; 2]> =
+            [segment([40, 170], [60, 152]), segment([61, 151], [139, 151]), segment([140, 152], [160, 170])].concat();
+        assert!(is_ground_line(&rim, &stem, 4.0, 12, &OPTIONS), "a flat arc whose ends go down the pot's sides");
+        assert!(!ground([40, 157], [160, 157]), "7 px below the foot: not under it");
+        assert!(!ground([100, 151], [200, 151]), "leaving the foot to one side: a low branch");
+        assert!(!ground([85, 151], [200, 151]), "an eighth of it on one side");
+        assert!(!ground([40, 210], [160, 90]), "steeper than 30 degrees");
+        let v: Vec<[u32; 2]> = [segment([40, 110], [100, 151]), segment([101, 150], [160, 110])].concat();
+        assert!(!is_ground_line(&v, &stem, 4.0, 12, &OPTIONS), "two scaffolds rising from the foot");
+        let bowl = |up: i32| {
+            [segment([20, 151 - up], [90, 151]), segment([91, 151], [110, 151]), segment([111, 151], [180, 151 - up])]
+                .concat()
+        };
+        assert!(!is_ground_line(&bowl(60), &stem, 4.0, 12, &OPTIONS), "level at the foot, its ends 37 degrees up");
+        assert!(is_ground_line(&bowl(25), &stem, 4.0, 12, &OPTIONS), "a rim's front arc, its ends 17 degrees up");
+        let root = segment([100, 150], [100, 260]);
+        assert!(!is_ground_line(&segment([40, 151], [160, 151]), &root, 4.0, 12, &OPTIONS), "a root grows down");
+        let off = EvidenceOptions { ground_tilt_deg: -1.0, ..OPTIONS };
+        assert!(!is_ground_line(&segment([40, 151], [160, 151]), &stem, 4.0, 12, &off));
+    }
 
     #[test]
     fn a_straight_path_from_the_border_is_a_lone_pole_a_bent_or_inner_or_short_one_is_not() {

@@ -199,6 +199,70 @@ fn kept_hierarchy(
     (keep, parent, order)
 }
 
+/// The kept paths (`keep`, with each one's nearest kept ancestor `parent`; parents before children)
+/// that are the ground a tree stands on ([`evidence::is_ground_line`], read over `reach_px`): each
+/// passes under the foot of a kept tree's stem, of its own tree or of one no shorter in all (a
+/// twig broken off a scaffold by a gap does not take the scaffold it stands on with it), and
+/// nothing else of that tree, nor of what grows from the path, lies lower than the foot (by more
+/// than the stem's width): a plant does not reach below the ground it stands on, while scaffolds
+/// leaving a trunk level to both sides, where the trunk below them was not traced (painted white
+/// on a dark-ridge pass), have the tree's lower branches hanging below them.
+fn ground_lines(
+    traced: &[hierarchy::TracedBranch],
+    length: &[f64],
+    mean_width: &[f64],
+    keep: &[bool],
+    parent: &[Option<usize>],
+    reach_px: usize,
+    ev: &EvidenceOptions,
+) -> Vec<usize> {
+    if !(0.0..).contains(&ev.ground_tilt_deg) {
+        return Vec::new();
+    }
+    let mut root: Vec<usize> = (0..traced.len()).collect();
+    for k in 0..traced.len() {
+        root[k] = parent[k].map_or(k, |q| root[q]);
+    }
+    let mut tree_length = vec![0.0; traced.len()];
+    for k in (0..traced.len()).filter(|&k| keep[k]) {
+        tree_length[root[k]] += length[k];
+    }
+    let lowest: Vec<u32> = traced.iter().map(|t| t.pixels.iter().map(|p| p[1]).max().unwrap_or(0)).collect();
+    let grows_from = |j: usize, k: usize| {
+        let mut p = parent[j];
+        while let Some(q) = p {
+            if q == k {
+                return true;
+            }
+            p = parent[q];
+        }
+        false
+    };
+    // Only a tree's stem: a cane rising from a cordon that the hierarchy walked first (the vine's
+    // trunk below it not traced) is a branch of what it stands on, and so is a stem whose base
+    // is at one end of a pot's rim (what was asked at first: vine length recall −0.013..−0.030
+    // on three tuning seeds).
+    (0..traced.len())
+        .filter(|&k| {
+            keep[k]
+                && (0..traced.len()).any(|q| {
+                    let foot = f64::from(traced[q].pixels[0][1]) + mean_width[q].max(2.0);
+                    q != k
+                        && keep[q]
+                        && parent[q].is_none()
+                        && (root[k] == root[q] || tree_length[root[q]] >= tree_length[root[k]])
+                        && evidence::is_ground_line(&traced[k].pixels, &traced[q].pixels, mean_width[q], reach_px, ev)
+                        && (0..traced.len()).all(|j| {
+                            j == k
+                                || !keep[j]
+                                || !(root[j] == root[q] || grows_from(j, k))
+                                || f64::from(lowest[j]) <= foot
+                        })
+                })
+        })
+        .collect()
+}
+
 /// `traced` with each path that only the step-edge rule drops ([`evidence::is_edge`]) cut at the
 /// ends of its stretch along a ridge ([`evidence::ridge_run`]) when that is at least
 /// `ridge_prefix_px` long (and the length rules' minimum): each part grows from the one before it,
@@ -326,9 +390,19 @@ pub fn trace_branches(
     let Judged { polylines, length, mean_width, has_child, keep, .. } =
         judged.unwrap_or_else(|| judge(&traced, &tails, &|k| whole_kept.as_ref().is_none_or(|w| w[k])));
 
-    let (keep, parent, order) = kept_hierarchy(&traced, &length, keep, &has_child, ev.min_tree_px, |k| {
-        evidence::is_lone_pole(&polylines[k], photo, ev)
-    });
+    let lone_pole = |k: usize| evidence::is_lone_pole(&polylines[k], photo, ev);
+    let (mut kept_now, mut parent, mut order) =
+        kept_hierarchy(&traced, &length, keep.clone(), &has_child, ev.min_tree_px, lone_pole);
+    // The ground a tree stands on is known once the trees are: judged again without it.
+    let ground = ground_lines(&traced, &length, &mean_width, &kept_now, &parent, options.hierarchy.direction_px, ev);
+    if !ground.is_empty() {
+        let mut keep = keep;
+        for k in ground {
+            keep[k] = false;
+        }
+        (kept_now, parent, order) = kept_hierarchy(&traced, &length, keep, &has_child, ev.min_tree_px, lone_pole);
+    }
+    let keep = kept_now;
     let mut kept: Vec<usize> = (0..traced.len()).filter(|&k| keep[k]).collect();
     kept.sort_by(|&a, &b| order[a].cmp(&order[b]).then(length[b].total_cmp(&length[a])).then(a.cmp(&b)));
     let position: HashMap<usize, usize> = kept.iter().enumerate().map(|(i, &k)| (k, i)).collect();
@@ -463,6 +537,56 @@ mod tests {
         assert_eq!(judged.keep, [true, true, false, true, true]);
         let off = EvidenceOptions { leaf_width_px: f64::INFINITY, ..ev };
         assert_eq!(Judged::new(&traced, &photo, &width, 160, &off, None, &[], |_| true).keep, [true; 5]);
+    }
+
+    #[test]
+    fn the_line_under_a_trees_foot_is_the_ground_unless_the_tree_reaches_below_it() {
+        // A stem rising from (100, 150) to (100, 40), a twig leaving it at y = 100, and the pot's
+        // rim through its foot at y = 151 from x = 40 to 160 (a branch of the stem, as the
+        // crossing rule pairs it).
+        let path = |pts: &[[u32; 2]], parent: Option<usize>| {
+            let mut pixels = vec![pts[0]];
+            for w in pts.windows(2) {
+                let (a, b) = (w[0], w[1]);
+                let n = a[0].abs_diff(b[0]).max(a[1].abs_diff(b[1]));
+                for i in 1..=n {
+                    let at = |u: u32, v: u32| {
+                        (f64::from(u) + (f64::from(v) - f64::from(u)) * f64::from(i) / f64::from(n)).round() as u32
+                    };
+                    pixels.push([at(a[0], b[0]), at(a[1], b[1])]);
+                }
+            }
+            TracedBranch { pixels, order: u32::from(parent.is_some()), parent }
+        };
+        let stem = path(&[[100, 150], [100, 40]], None);
+        let twig = path(&[[100, 100], [140, 60]], Some(0));
+        let rim = path(&[[40, 151], [160, 151]], Some(0));
+        let ev = crate::pipeline::SKELETON_OPTIONS.evidence;
+        let ground = |traced: &[TracedBranch]| {
+            let length: Vec<f64> = traced.iter().map(|t| graph::path_length(&t.pixels)).collect();
+            let parent: Vec<Option<usize>> = traced.iter().map(|t| t.parent).collect();
+            ground_lines(traced, &length, &vec![3.0; traced.len()], &vec![true; traced.len()], &parent, 12, &ev)
+        };
+        assert_eq!(ground(&[stem.clone(), twig.clone(), rim.clone()]), [2]);
+        // A branch of the tree hanging below the line: scaffolds leaving a trunk that was not traced.
+        let hanging = path(&[[100, 110], [130, 200]], Some(0));
+        assert!(ground(&[stem.clone(), twig.clone(), rim.clone(), hanging]).is_empty());
+        // The line a tree of its own and longer in all than the stem standing on it: a scaffold
+        // with a twig broken off it by a gap.
+        let scaffold = path(&[[0, 151], [199, 151]], None);
+        let piece = path(&[[100, 150], [100, 110]], None);
+        assert!(ground(&[scaffold.clone(), piece.clone()]).is_empty());
+        let line = path(&[[40, 151], [160, 151]], None);
+        assert_eq!(
+            ground(&[path(&[[100, 150], [100, 0]], None), line]),
+            [1],
+            "a tree longer than the line stands on it"
+        );
+        let off = EvidenceOptions { ground_tilt_deg: -1.0, ..ev };
+        let traced = [stem, twig, rim];
+        let length: Vec<f64> = traced.iter().map(|t| graph::path_length(&t.pixels)).collect();
+        let parent: Vec<Option<usize>> = traced.iter().map(|t| t.parent).collect();
+        assert!(ground_lines(&traced, &length, &[3.0; 3], &[true; 3], &parent, 12, &off).is_empty());
     }
 
     #[test]
